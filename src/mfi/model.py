@@ -1,0 +1,157 @@
+"""The simulated model: a preset plus aerodynamic switches, kinematics choice and numerics.
+
+:class:`Model` is what every simulation, identification and controller takes.  It packs itself
+into flat float arrays (:attr:`Model.packed`, :attr:`Model.span`) for the compiled kernels; the
+index constants below name the slots, so kernels read ``P[I_MASS]``, not ``P[0]``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from mfi.errors import MfiInputError
+from mfi.kinematics import roll_id
+from mfi.morphology import Preset, load_preset
+
+__all__ = ["AeroTerms", "Numerics", "Model", "default_model"]
+
+# Slots of Model.packed.
+I_MASS, I_IXX, I_IYY, I_IZZ = 0, 1, 2, 3
+I_R, I_CMAX, I_X0 = 4, 5, 6
+I_XH, I_DH, I_ZH = 7, 8, 9
+I_PHI, I_RHO, I_G = 10, 11, 12
+I_TRANS, I_ROT, I_AM = 13, 14, 15
+I_ROLL = 16
+I_WIND = 17  # 17, 18, 19: still-air wind velocity in W [m/s]
+N_PACKED = 20
+
+
+@dataclass(frozen=True)
+class AeroTerms:
+    """Which blade-element force terms are on (MODEL.md section 3)."""
+
+    translational: bool = True
+    rotational: bool = True
+    added_mass: bool = True
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Discretisation of one wingbeat.
+
+    Attributes
+    ----------
+    steps_per_wingbeat : int
+        Fixed RK4 steps per wingbeat.  The default keeps the error below 1e-3 of the state change
+        per wingbeat (``tests/test_convergence.py`` measures it).
+    span_stations : int
+        Gauss-Legendre nodes per wing in the angle ``theta`` of ``r = R (1 - cos theta) / 2``,
+        which removes the square-root ends of the elliptic chord.
+    """
+
+    steps_per_wingbeat: int = 96
+    span_stations: int = 6
+
+    def __post_init__(self) -> None:
+        if self.steps_per_wingbeat < 4 or self.span_stations < 1:
+            raise MfiInputError("steps_per_wingbeat must be >= 4 and span_stations >= 1")
+
+
+@dataclass(frozen=True)
+class Model:
+    """Everything that defines the physics of a flight.
+
+    Attributes
+    ----------
+    preset : Preset
+        Morphology and environment.
+    terms : AeroTerms
+        Force terms switched on.
+    roll_parameterization : str
+        ``"paper"`` or ``"antisymmetric"`` (see :mod:`mfi.kinematics`).
+    numerics : Numerics
+        Time steps and span stations.
+    wind_w : tuple of 3 float
+        Constant wind velocity in W [m/s]; still air by default.
+    """
+
+    preset: Preset
+    terms: AeroTerms = field(default_factory=AeroTerms)
+    roll_parameterization: str = "paper"
+    numerics: Numerics = field(default_factory=Numerics)
+    wind_w: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        roll_id(self.roll_parameterization)
+
+    @cached_property
+    def packed(self) -> np.ndarray:
+        """Flat parameter vector for the kernels, shape (N_PACKED,)."""
+        p, w, e = self.preset, self.preset.wing, self.preset.environment
+        out = np.zeros(N_PACKED)
+        out[I_MASS] = p.body.mass
+        out[I_IXX:I_IZZ + 1] = p.body.inertia
+        out[I_R], out[I_CMAX], out[I_X0] = w.length, w.max_chord, w.rotation_axis_chord_fraction
+        out[I_XH:I_ZH + 1] = w.hinge
+        out[I_PHI], out[I_RHO], out[I_G] = w.stroke_amplitude, e.rho_air, e.g
+        out[I_TRANS] = float(self.terms.translational)
+        out[I_ROT] = float(self.terms.rotational)
+        out[I_AM] = float(self.terms.added_mass)
+        out[I_ROLL] = roll_id(self.roll_parameterization)
+        out[I_WIND:I_WIND + 3] = self.wind_w
+        out.flags.writeable = False
+        return out
+
+    @cached_property
+    def span(self) -> np.ndarray:
+        """Span quadrature, shape (3, M): radius r [m], chord c(r) [m], weight dr [m]."""
+        return span_quadrature(self.preset.wing.length, self.preset.wing.max_chord,
+                               self.numerics.span_stations)
+
+    @property
+    def mass(self) -> float:
+        return self.preset.body.mass
+
+    @property
+    def g(self) -> float:
+        return self.preset.environment.g
+
+    def key(self) -> str:
+        """Stable hash of everything the physics depends on (for on-disk caches)."""
+        blob = json.dumps({"preset": asdict(self.preset) | {"sources": None, "path": None},
+                           "terms": asdict(self.terms), "roll": self.roll_parameterization,
+                           "numerics": asdict(self.numerics), "wind": list(self.wind_w)},
+                          sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def span_quadrature(R: float, c_max: float, n: int) -> np.ndarray:
+    """Gauss-Legendre quadrature of ``int_0^R g(r) dr`` on the elliptic wing.
+
+    With ``r = R (1 - cos theta)/2`` the chord ``c = c_max sin theta`` and ``dr = R/2 sin theta
+    dtheta`` are smooth in ``theta``, so the rule converges spectrally for smooth integrands.
+
+    Returns
+    -------
+    array, shape (3, n)
+        Rows: radius [m], chord [m], weight [m].
+    """
+    x, wq = np.polynomial.legendre.leggauss(n)
+    theta = 0.5 * math.pi * (x + 1.0)
+    out = np.empty((3, n))
+    out[0] = 0.5 * R * (1.0 - np.cos(theta))
+    out[1] = c_max * np.sin(theta)
+    out[2] = 0.5 * R * np.sin(theta) * wq * 0.5 * math.pi
+    return out
+
+
+def default_model(preset: str | Preset = "mfi", **kw) -> Model:
+    """The model of MODEL.md for a preset name, path or object, all terms on."""
+    p = preset if isinstance(preset, Preset) else load_preset(preset)
+    return Model(preset=p, **kw)

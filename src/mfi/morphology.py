@@ -1,0 +1,260 @@
+"""Morphology and environment of the insect: frozen dataclasses loaded from TOML presets.
+
+A preset is a TOML file (see ``mfi/presets/mfi.toml``) in which every quantity is a table
+``{value, unit, source}``.  The unit must be the SI unit this module expects; the source is kept
+so that reports can say where each number came from.  Derived quantities (inertia of the
+ellipsoidal body, maximum chord, hinge of each wing) are properties, not stored fields.
+
+References
+----------
+MODEL.md sections 1, 2 and 5 (``shared/spec/MODEL.md``).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mfi.errors import MfiInputError
+
+__all__ = ["Body", "Wing", "Environment", "Preset", "load_preset", "preset_names"]
+
+
+def _q(unit: str, shape: int | None = None, positive: bool = True) -> Any:
+    """Field metadata: SI unit, expected vector length (None for scalars), positivity."""
+    return field(metadata={"unit": unit, "shape": shape, "positive": positive})
+
+
+@dataclass(frozen=True)
+class Body:
+    """Rigid body of the insect (wings are massless, paper sections 2-3).
+
+    Attributes
+    ----------
+    mass : float
+        Mass ``m`` [kg].
+    semi_axes : tuple of 3 float
+        Semi-axes ``(a, b, c)`` of the solid ellipsoid along ``(x_b, y_b, z_b)`` [m].
+    """
+
+    mass: float = _q("kg")
+    semi_axes: tuple[float, float, float] = _q("m", 3)
+
+    @property
+    def inertia(self) -> np.ndarray:
+        """Principal inertia ``(Ixx, Iyy, Izz)`` about the centre of mass [kg m^2], shape (3,)."""
+        a, b, c = self.semi_axes
+        return self.mass / 5.0 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
+
+
+@dataclass(frozen=True)
+class Wing:
+    """One wing of the pair; the right wing is the mirror image of the left in ``y_b``.
+
+    Attributes
+    ----------
+    length : float
+        Wing length ``R`` from hinge to tip [m].
+    mean_chord : float
+        Mean chord ``c_bar`` of the elliptic planform [m].
+    rotation_axis_chord_fraction : float
+        Position ``x0_hat`` of the rotation axis behind the leading edge, fraction of chord [1].
+    hinge : tuple of 3 float
+        Hinge of the left wing ``(x_h, d_h, z_h)`` in B [m]; the right wing has ``-d_h``.
+    stroke_amplitude : float
+        Stroke amplitude ``Phi`` of both wings [rad].
+    """
+
+    length: float = _q("m")
+    mean_chord: float = _q("m")
+    rotation_axis_chord_fraction: float = _q("1")
+    hinge: tuple[float, float, float] = _q("m", 3, positive=False)
+    stroke_amplitude: float = _q("rad")
+
+    @property
+    def max_chord(self) -> float:
+        """Root-to-tip maximum chord ``c_max = 4 c_bar / pi`` of the elliptic planform [m]."""
+        return 4.0 * self.mean_chord / math.pi
+
+    @property
+    def area(self) -> float:
+        """Planform area of one wing ``R c_bar`` [m^2]."""
+        return self.length * self.mean_chord
+
+
+@dataclass(frozen=True)
+class Environment:
+    """Air and gravity.
+
+    Attributes
+    ----------
+    rho_air : float
+        Air density [kg/m^3].
+    g : float
+        Gravitational acceleration [m/s^2].
+    """
+
+    rho_air: float = _q("kg/m^3")
+    g: float = _q("m/s^2")
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A complete model: body, wings and environment, with provenance.
+
+    Attributes
+    ----------
+    name : str
+        Preset name (the file stem for files given by path).
+    description : str
+        One-line description.
+    body, wing, environment
+        The parts.
+    sources : dict
+        ``"section.field" -> source`` for every quantity of the file.
+    path : str
+        File the preset was loaded from.
+    """
+
+    name: str
+    description: str
+    body: Body
+    wing: Wing
+    environment: Environment
+    sources: dict[str, str] = field(default_factory=dict, compare=False, hash=False)
+    path: str = field(default="", compare=False)
+
+    def summary(self) -> dict[str, Any]:
+        """The preset's parameters as the JSON object ``preset_parameters`` of the CLI."""
+        w = self.wing
+        return {
+            "mass_kg": self.body.mass,
+            "wing_length_m": w.length,
+            "mean_chord_m": w.mean_chord,
+            "rotation_axis_chord_fraction": w.rotation_axis_chord_fraction,
+            "hinge_m": list(w.hinge),
+            "inertia_kgm2": [float(x) for x in self.body.inertia],
+            "stroke_amplitude_rad": w.stroke_amplitude,
+            "rho_air_kgm3": self.environment.rho_air,
+            "g_mps2": self.environment.g,
+        }
+
+    def with_changes(self, **parts: Any) -> Preset:
+        """A copy with whole parts replaced, e.g. ``preset.with_changes(body=Body(...))``."""
+        from dataclasses import replace
+
+        return replace(self, **parts)
+
+
+_SECTIONS = {"body": Body, "wing": Wing, "environment": Environment}
+
+
+def preset_names() -> list[str]:
+    """Names of the presets shipped with the package."""
+    files = resources.files("mfi.presets")
+    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
+
+
+def _resolve(name_or_path: str | Path) -> Path:
+    s = str(name_or_path)
+    if s.endswith(".toml") or "/" in s or Path(s).exists():
+        p = Path(s)
+        if not p.is_file():
+            raise MfiInputError(f"preset file {s!r} does not exist; give a path to a TOML file "
+                                f"or one of the names {preset_names()}")
+        return p
+    if s not in preset_names():
+        raise MfiInputError(f"unknown preset {s!r}; use one of {preset_names()} or a path to a "
+                            "TOML file")
+    return Path(str(resources.files("mfi.presets") / f"{s}.toml"))
+
+
+def _value(sec: str, key: str, entry: Any, meta: dict, where: str) -> Any:
+    name = f"{sec}.{key}"
+    if not isinstance(entry, dict) or "value" not in entry or "unit" not in entry:
+        raise MfiInputError(f"{where}: {name} must be a table {{value = ..., unit = "
+                            f"\"{meta['unit']}\", source = \"...\"}}")
+    extra = set(entry) - {"value", "unit", "source"}
+    if extra:
+        raise MfiInputError(f"{where}: {name} has unknown key(s) {sorted(extra)}; allowed are "
+                            "value, unit, source")
+    if entry["unit"] != meta["unit"]:
+        raise MfiInputError(f"{where}: {name} has unit {entry['unit']!r}; give it in "
+                            f"{meta['unit']!r}")
+    v = entry["value"]
+    shape = meta["shape"]
+    items = v if shape else [v]
+    if shape and (not isinstance(v, list) or len(v) != shape):
+        raise MfiInputError(f"{where}: {name} must be a list of {shape} numbers")
+    for x in items:
+        if isinstance(x, bool) or not isinstance(x, int | float):
+            raise MfiInputError(f"{where}: {name} must be a number, not {x!r}")
+        if not math.isfinite(x):
+            raise MfiInputError(f"{where}: {name} must be finite, not {x!r}")
+        if meta["positive"] and not x > 0:
+            raise MfiInputError(f"{where}: {name} must be positive, not {x!r}")
+    return tuple(float(x) for x in v) if shape else float(v)
+
+
+def load_preset(name_or_path: str | Path = "mfi") -> Preset:
+    """Load and validate a preset by shipped name or by path to a TOML file.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        ``"mfi"`` (the reference preset of MODEL.md section 5) or a path to a TOML file.
+
+    Returns
+    -------
+    Preset
+
+    Raises
+    ------
+    MfiInputError
+        One line naming the file and the field for a missing field, a wrong type or unit, a
+        non-positive mass, length or inertia, a NaN or an unknown key.
+    """
+    path = _resolve(name_or_path)
+    where = str(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, UnicodeDecodeError) as e:
+        raise MfiInputError(f"{where}: cannot read preset ({e})") from None
+    except tomllib.TOMLDecodeError as e:
+        raise MfiInputError(f"{where}: not valid TOML ({e})") from None
+    unknown = set(data) - {"name", "description", *_SECTIONS}
+    if unknown:
+        raise MfiInputError(f"{where}: unknown key(s) {sorted(unknown)}; allowed are name, "
+                            f"description, {', '.join(_SECTIONS)}")
+    parts: dict[str, Any] = {}
+    sources: dict[str, str] = {}
+    for sec, cls in _SECTIONS.items():
+        table = data.get(sec)
+        if not isinstance(table, dict):
+            raise MfiInputError(f"{where}: missing section [{sec}]")
+        known = {f.name: f for f in fields(cls)}
+        extra = set(table) - set(known)
+        if extra:
+            raise MfiInputError(f"{where}: unknown key(s) {sorted(extra)} in [{sec}]; allowed "
+                                f"are {sorted(known)}")
+        kwargs = {}
+        for key, f in known.items():
+            if key not in table:
+                raise MfiInputError(f"{where}: missing field {sec}.{key} (unit "
+                                    f"{f.metadata['unit']!r})")
+            kwargs[key] = _value(sec, key, table[key], dict(f.metadata), where)
+            sources[f"{sec}.{key}"] = str(table[key].get("source", ""))
+        parts[sec] = cls(**kwargs)
+    if parts["wing"].rotation_axis_chord_fraction >= 1.0:
+        raise MfiInputError(f"{where}: wing.rotation_axis_chord_fraction must be below 1")
+    name = data.get("name", path.stem)
+    if not isinstance(name, str):
+        raise MfiInputError(f"{where}: name must be a string")
+    return Preset(name=name, description=str(data.get("description", "")), sources=sources,
+                  path=where, **parts)
