@@ -36,7 +36,13 @@ def cross(a0, a1, a2, b0, b1, b2):
 
 @njit(cache=True)
 def rotate(qw, qx, qy, qz, v0, v1, v2):
-    """``R(q) v``: body vector to world."""
+    """``R(q / |q|) v``: body vector to world.
+
+    The quaternion is normalised here because RK4 stages evaluate the vector field at states
+    whose quaternion is off unit length by O(h^2); the rotation must stay a rotation there.
+    """
+    s = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    qw, qx, qy, qz = qw * s, qx * s, qy * s, qz * s
     # v + 2 w (u x v) + 2 u x (u x v), u = (qx, qy, qz)
     t0, t1, t2 = cross(qx, qy, qz, v0, v1, v2)
     t0, t1, t2 = 2.0 * t0, 2.0 * t1, 2.0 * t2

@@ -55,8 +55,8 @@ class Numerics:
         which removes the square-root ends of the elliptic chord.
     """
 
-    steps_per_wingbeat: int = 96
-    span_stations: int = 6
+    steps_per_wingbeat: int = 64
+    span_stations: int = 8
 
     def __post_init__(self) -> None:
         if self.steps_per_wingbeat < 4 or self.span_stations < 1:

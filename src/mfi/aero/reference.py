@@ -1,0 +1,135 @@
+"""Plain-numpy reference implementation of the flight physics (slow, independent of the kernels).
+
+Written from MODEL.md a second time, in a different form from :mod:`mfi.aero.kernels` and
+:mod:`mfi.sim`: wing orientation from rotation matrices, span stations vectorised with numpy,
+rigid-body equations with rotation matrices and ``np.cross``, RK4 in Python.  It exists to test
+the compiled kernels and as the baseline of ``mfi bench``; it is not used in production paths.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mfi.body import rotation_matrix
+
+__all__ = ["wrench_terms_reference", "wingbeat_reference", "simulate_reference"]
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _ry(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _ups(gamma: float, roll: int) -> tuple[float, float]:
+    if roll == 0:
+        return (math.pi / 4 + math.pi / 8 * max(gamma, 0.0),
+                math.pi / 4 + math.pi / 8 * max(-gamma, 0.0))
+    return math.pi / 4 + math.pi / 8 * gamma, math.pi / 4 - math.pi / 8 * gamma
+
+
+def _wing_angles(t, f, Phi, alpha, ups):
+    w = 2 * math.pi * f
+    wt = w * t
+    phi = Phi * math.cos(wt)
+    dphi = -w * Phi * math.sin(wt)
+    ddphi = -w * w * phi
+    # vartheta = ups (S - 0.2 alpha S^2), S = sin(wt); chain rule in S
+    S, dS, ddS = math.sin(wt), w * math.cos(wt), -w * w * math.sin(wt)
+    th = ups * (S - 0.2 * alpha * S * S)
+    dth = ups * (1 - 0.4 * alpha * S) * dS
+    ddth = ups * ((1 - 0.4 * alpha * S) * ddS - 0.4 * alpha * dS * dS)
+    return phi, dphi, ddphi, th, dth, ddth
+
+
+def wrench_terms_reference(t, v_b, omega_b, params, packed, span) -> np.ndarray:
+    """Wrench by wing and term, shape (2, 3, 6), as :func:`mfi.aero.wrench_terms`.
+
+    ``v_b`` is the body velocity relative to the air in B [m/s], ``omega_b`` the body rate.
+    """
+    P = packed
+    rho, Phi, x0 = P[11], P[10], P[6]
+    sw = P[13:16]
+    r, c, dr = span
+    out = np.zeros((2, 3, 6))
+    ups = _ups(params[2], int(P[16]))
+    for wing, s in enumerate((-1.0, 1.0)):
+        phi, dphi, ddphi, th, dth, ddth = _wing_angles(t, params[3], Phi, params[wing], ups[wing])
+        R = _rz(-s * phi) @ _ry(-th)
+        e_span = R @ np.array([0.0, s, 0.0])
+        e_LE = R @ np.array([0.0, 0.0, 1.0])
+        e_phi = _rz(-s * phi) @ np.array([1.0, 0.0, 0.0])
+        n = np.cross(e_span, e_LE)
+        de_LE = _rz(-s * phi) @ _ry(-th) @ np.array([-1.0, 0.0, 0.0])  # d e_LE / d vartheta
+        hinge = np.array([P[7], s * P[8], P[9]])
+        pos = hinge[None, :] + r[:, None] * e_span[None, :]           # (M, 3)
+        u = v_b[None, :] + np.cross(omega_b[None, :], pos) + (r * dphi)[:, None] * e_phi
+        u_perp = u - (u @ e_span)[:, None] * e_span[None, :]
+        u_c, u_n = u_perp @ e_LE, u_perp @ n
+        U = np.linalg.norm(u_perp, axis=1)
+        safe = np.where(U > 0, U, 1.0)
+        u_hat = u_perp / safe[:, None]
+        aoa = np.arctan2(np.abs(u_n), u_c)
+        aoa = np.minimum(aoa, np.pi - aoa)
+        CL = 0.225 + 1.58 * np.sin(np.radians(2.13 * np.degrees(aoa) - 7.20))
+        CD = 1.92 - 1.55 * np.cos(np.radians(2.04 * np.degrees(aoa) - 9.82))
+        dyn = 0.5 * rho * U ** 2 * c * dr
+        e_L = -(np.sign(u_n) * np.sign(u_c))[:, None] * np.cross(e_span[None, :], u_hat)
+        F_tr = (dyn * CL)[:, None] * e_L - (dyn * CD)[:, None] * u_hat
+        n_F = -np.sign(u_n)[:, None] * n[None, :]
+        omega_p = dth * (n_F @ de_LE)
+        F_rot = (math.pi * (0.75 - x0) * rho * c ** 2 * U * omega_p * dr)[:, None] * n_F
+        vdot_n = s * (r * (ddphi * math.cos(th) - dphi * dth * math.sin(th)) + c / 4 * ddth)
+        F_am = (-rho * math.pi / 4 * c ** 2 * vdot_n * dr)[:, None] * n[None, :]
+        for k, F in enumerate((F_tr, F_rot, F_am)):
+            F = sw[k] * F
+            out[wing, k, :3] = F.sum(axis=0)
+            out[wing, k, 3:] = np.cross(pos, F).sum(axis=0)
+    return out
+
+
+def _derivative(t, x, params, packed, span):
+    P = packed
+    R = rotation_matrix(x[6:10])
+    v_b = R.T @ (x[3:6] - P[17:20])
+    w = wrench_terms_reference(t, v_b, x[10:13], params, P, span).sum(axis=(0, 1))
+    inertia = np.diag(P[1:4])
+    omega = x[10:13]
+    qw, qv = x[6], x[7:10]
+    dq = 0.5 * np.concatenate([[-qv @ omega], qw * omega + np.cross(qv, omega)])
+    dx = np.concatenate([x[3:6], R @ w[:3] / P[0] - np.array([0, 0, P[12]]), dq,
+                         np.linalg.solve(inertia, w[3:] - np.cross(omega, inertia @ omega))])
+    return dx, w
+
+
+def wingbeat_reference(x, params, packed, span, n_steps) -> tuple[np.ndarray, np.ndarray]:
+    """One wingbeat with classical RK4 in plain numpy; returns ``(x_next, mean_wrench)``."""
+    x = np.array(x, dtype=float)
+    T = 1.0 / params[3]
+    h = T / n_steps
+    acc = np.zeros(6)
+    for i in range(n_steps):
+        t = i * h
+        k1, w1 = _derivative(t, x, params, packed, span)
+        k2, w2 = _derivative(t + h / 2, x + h / 2 * k1, params, packed, span)
+        k3, w3 = _derivative(t + h / 2, x + h / 2 * k2, params, packed, span)
+        k4, w4 = _derivative(t + h, x + h * k3, params, packed, span)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x[6:10] /= np.linalg.norm(x[6:10])
+        acc += (w1 + 2 * w2 + 2 * w3 + w4) / 6.0
+    return x, acc / n_steps
+
+
+def simulate_reference(model, x0, schedule) -> np.ndarray:
+    """States at wingbeat boundaries, shape (N + 1, 13), for a schedule (N, 4)."""
+    X = [np.asarray(x0, dtype=float)]
+    for u in np.asarray(schedule, dtype=float):
+        X.append(wingbeat_reference(X[-1], u, model.packed, model.span,
+                                    model.numerics.steps_per_wingbeat)[0])
+    return np.array(X)

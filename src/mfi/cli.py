@@ -1,0 +1,95 @@
+"""Command line: a thin layer over the public API.
+
+Every command takes ``--preset NAME|PATH``; bad input ends with one line on stderr and exit
+code 2.  ``--json`` prints one JSON object on stdout and nothing else.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from mfi.errors import MfiInputError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  rich_markup_mode=None,
+                  help="mfi: flight simulation and hover control of micromechanical flying "
+                       "insects (Schenato, Deng & Sastry 2002).")
+
+PresetOpt = Annotated[str, typer.Option("--preset", help="Preset name (mfi) or path to a "
+                                                          "TOML file.")]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
+
+
+def _emit(obj: dict, as_json: bool, lines: list[str]) -> None:
+    if as_json:
+        sys.stdout.write(json.dumps(obj) + "\n")
+    else:
+        for line in lines:
+            typer.echo(line)
+
+
+def _model(preset: str, **kw):
+    from mfi.model import default_model
+
+    return default_model(preset, **kw)
+
+
+@app.command()
+def forces(preset: PresetOpt = "mfi",
+           out: Annotated[Path, typer.Option(help="Output directory.")] = Path("mfi-out/forces"),
+           f_hz: Annotated[float | None, typer.Option("--f-hz", help="Wingbeat frequency [Hz]; "
+                                                      "the hover frequency by default.")] = None,
+           as_json: JsonOpt = False) -> None:
+    """Body forces and torques over three wingbeats at rest, as paper Fig. 2 (PNG, CSV)."""
+    from mfi.experiments.forces import forces_at_rest, write_forces
+
+    if f_hz is not None and not f_hz > 0:
+        raise MfiInputError(f"--f-hz must be positive, got {f_hz}")
+    model = _model(preset)
+    res = forces_at_rest(model, f_hz)
+    files = write_forces(res, out)
+    mean = res.mean_per_wingbeat[0]
+    obj = {"preset": model.preset.name, "preset_parameters": model.preset.summary(),
+           "f_hz": res.f_hz, "mean_force_b_N": [float(v) for v in mean[:3]],
+           "mean_torque_b_Nm": [float(v) for v in mean[3:]],
+           "lift_constant_N_per_Hz2": res.lift_constant, "f0_hz": res.f0_hz, **files}
+    _emit(obj, as_json, [f"hover frequency f0 = {res.f0_hz:.2f} Hz, lift constant a = "
+                         f"{res.lift_constant:.4e} N/Hz^2",
+                         f"mean force at {res.f_hz:.2f} Hz [N]: {mean[:3]}",
+                         f"mean torque [N m]: {mean[3:]}",
+                         f"wrote {files['csv']} and {files['figure']}"])
+
+
+@app.callback()
+def _root() -> None:
+    """mfi: flight simulation and hover control of micromechanical flying insects."""
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console entry point: one-line errors with exit code 2 for bad input."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    try:
+        app(args=args or ["--help"], standalone_mode=False, prog_name="mfi")
+    except MfiInputError as e:
+        sys.stderr.write(f"mfi: error: {e}\n")
+        sys.exit(2)
+    except typer.Exit as e:
+        sys.exit(e.exit_code)
+    except (typer.Abort, KeyboardInterrupt):
+        sys.stderr.write("mfi: interrupted\n")
+        sys.exit(130)
+    except typer.TyperException as e:  # usage errors: unknown option, bad value, ...
+        ctx = getattr(e, "ctx", None)
+        where = f"mfi {ctx.info_name}" if ctx is not None and ctx.info_name != "mfi" else "mfi"
+        msg = e.format_message() if hasattr(e, "format_message") else str(e)
+        sys.stderr.write(f"mfi: error: {' '.join(msg.split())}; see '{where} --help'\n")
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()
