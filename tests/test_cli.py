@@ -58,3 +58,20 @@ def test_bad_preset_file_through_console_script(tmp_path):
     assert p.returncode == 2
     assert p.stderr.count("\n") == 1 and str(bad) in p.stderr and "Traceback" not in p.stderr
     assert not Path(tmp_path / "o").exists()
+
+
+def test_identify_json_contract(capsys, tmp_path, monkeypatch):
+    monkeypatch.setenv("MFI_CACHE_DIR", str(tmp_path / "cache"))
+    code, out, _ = run(capsys, "identify", "--out", str(tmp_path / "id"), "--json")
+    assert code == 0
+    obj = json.loads(out)
+    assert obj["roll_parameterization"] == "paper"
+    assert set(obj["torque_map"]) == {"a11", "a12", "a21", "a22", "c", "r2", "delta_max_Nm"}
+    assert set(obj["torque_map"]["r2"]) == {"roll", "pitch", "yaw"}
+    samples = obj["roll_torque_samples"]
+    assert [s[0] for s in samples] == pytest.approx([-1 + 0.1 * k for k in range(21)])
+    assert set(obj["fig6_nrmse"]) == {"roll", "pitch", "yaw"}
+    for name in ("fig4.png", "fig5.png", "fig6.png", "identified.json"):
+        assert (tmp_path / "id" / name).stat().st_size > 0
+    code, _, err = run(capsys, "identify", "--roll-parameterization", "wobble")
+    assert code == 2 and "unknown roll parameterization" in err

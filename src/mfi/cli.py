@@ -65,6 +65,63 @@ def forces(preset: PresetOpt = "mfi",
                          f"wrote {files['csv']} and {files['figure']}"])
 
 
+class _Progress:
+    """A rich progress bar on stderr (so that --json output on stdout stays clean)."""
+
+    def __init__(self, label: str, enabled: bool = True):
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self._p = Progress(TextColumn(label), BarColumn(), TextColumn("{task.completed}/"
+                           "{task.total}"), TimeRemainingColumn(),
+                           console=Console(stderr=True), transient=True, disable=not enabled)
+        self._task = None
+
+    def __enter__(self):
+        self._p.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self._p.__exit__(*exc)
+
+    def __call__(self, done: int, total: int) -> None:
+        if self._task is None:
+            self._task = self._p.add_task("", total=total)
+        self._p.update(self._task, completed=done, total=total)
+
+
+RollOpt = Annotated[str, typer.Option("--roll-parameterization",
+                                      help="Roll parameterisation: paper or antisymmetric.")]
+
+
+@app.command()
+def identify(preset: PresetOpt = "mfi", roll_parameterization: RollOpt = "paper",
+             out: Annotated[Path, typer.Option(help="Output directory.")] = Path(
+                 "mfi-out/identify"),
+             no_cache: Annotated[bool, typer.Option("--no-cache", help="Recompute the "
+                                                    "identified model.")] = False,
+             seed: Annotated[int, typer.Option(help="Seed of the random parameter sets.")] = 0,
+             as_json: JsonOpt = False) -> None:
+    """Identify the lift and torque maps and the inverse map (paper Figs. 4-6)."""
+    from mfi.cache import identified_model
+    from mfi.experiments.identify import summary_json, validate_free_flight, write_identify
+
+    model = _model(preset, roll_parameterization=roll_parameterization)
+    with _Progress("identifying torque maps", enabled=sys.stderr.isatty()) as bar:
+        ident = identified_model(model, recompute=no_cache, seed=seed, progress=bar)
+    val = validate_free_flight(model, ident, seed=seed)
+    files = write_identify(model, ident, val, out)
+    obj = summary_json(model, ident, val) | {"files": files}
+    tm = ident.torque_map
+    _emit(obj, as_json, [
+        f"f0 = {ident.f0_hz:.2f} Hz, a = {ident.lift_constant:.4e} N/Hz^2",
+        f"yaw   = {tm.a11:.3e} alpha_r + {tm.a12:.3e} alpha_l   (R2 {tm.r2['yaw']:.3f})",
+        f"pitch = {tm.a21:.3e} alpha_r + {tm.a22:.3e} alpha_l   (R2 {tm.r2['pitch']:.3f})",
+        f"roll  = {tm.c:.3e} gamma^3   (R2 {tm.r2['roll']:.3f}); monotonic: "
+        f"{ident.coupling['roll_map_monotonic']}",
+        f"Fig. 6 NRMSE: {val.nrmse}", f"wrote {', '.join(files.values())}"])
+
+
 @app.callback()
 def _root() -> None:
     """mfi: flight simulation and hover control of micromechanical flying insects."""

@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 from mfi.io import save_figure_atomic  # noqa: E402
 
@@ -42,5 +43,80 @@ def forces_figure(res):
         ax.set_xlabel("time [ms]")
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(f"Body-frame aerodynamic wrench at rest, zero parameters, f = {res.f_hz:.1f} Hz")
+    fig.tight_layout()
+    return fig
+
+
+def lift_roll_figure(ident, model):
+    """Paper Fig. 4: roll torque against gamma (left), mean lift against frequency (right)."""
+    from mfi.averaging import lift_fit
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    g, tau = ident.roll_table[:, 0], ident.roll_table[:, 1]
+    a.plot(g, tau * 1e6, "C0-", lw=2, label=r"simulated, $\alpha_r=\alpha_l=0$")
+    r = ident.sweeps["random"]
+    a.plot(r[:, 2], r[:, 7] * 1e6, "k*", ms=4, label=r"random $\alpha_r, \alpha_l$")
+    a.plot(g, ident.torque_map.c * g ** 3 * 1e6, "C3--", label=r"fit $c\gamma^3$ (eq. 9)")
+    a.axhline(0, color="0.6", lw=0.8)
+    a.set_xlabel(r"$\gamma$")
+    a.set_ylabel(r"mean roll torque $\tau_\eta$ [$\mu$N m]")
+    a.set_title(f"roll map ({ident.roll_parameterization}), "
+                f"$R^2$ = {ident.torque_map.r2['roll']:.3f}")
+    a.legend(fontsize=8)
+    fit = lift_fit(model)
+    f = np.linspace(fit.frequencies_hz.min(), fit.frequencies_hz.max(), 100)
+    b.plot(fit.frequencies_hz, fit.lift_N * 1e3, "k*", label="simulated, at rest")
+    b.plot(f, fit.a * f ** 2 * 1e3, "C3-", label=f"$a f^2$, a = {fit.a:.3e} N/Hz$^2$")
+    b.axhline(model.mass * model.g * 1e3, color="C2", ls=":", label="weight")
+    b.axvline(fit.f0_hz, color="C2", ls=":")
+    b.set_xlabel("wingbeat frequency f [Hz]")
+    b.set_ylabel("mean lift $f_z$ [mN]")
+    b.set_title(f"$f_0$ = {fit.f0_hz:.2f} Hz")
+    b.legend(fontsize=8)
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def pitch_yaw_figure(ident):
+    """Paper Fig. 5: mean pitch and yaw torque against alpha_r and alpha_l, with the fits."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    tm = ident.torque_map
+    for ax, j, name, (cr, cl) in ((axes[0], 8, "pitch", (tm.a21, tm.a22)),
+                                  (axes[1], 9, "yaw", (tm.a11, tm.a12))):
+        for sweep, col, coef, lab in (("alpha_r", 0, cr, r"$\alpha_r$"),
+                                      ("alpha_l", 1, cl, r"$\alpha_l$")):
+            s = ident.sweeps[sweep]
+            x = s[:, col]
+            ax.plot(x, s[:, j] * 1e6, "o", ms=4, label=f"simulated, sweep of {lab}")
+            ax.plot(x, coef * x * 1e6, "--", label=f"fit, {coef:.3e} N m")
+        r = ident.sweeps["random"]
+        ax.plot(r[:, 0], r[:, j] * 1e6, "k.", ms=3, alpha=0.5, label=r"random ($\alpha_r$ axis)")
+        ax.set_xlabel(r"$\alpha$")
+        ax.set_ylabel(f"mean {name} torque [$\\mu$N m]")
+        ax.set_title(f"{name}: $R^2$ = {tm.r2[name]:.3f}, max residual "
+                     f"{tm.delta_max_Nm[name] * 1e6:.3f} $\\mu$N m")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def validation_figure(val):
+    """Paper Fig. 6: per-wingbeat mean torques, free flight against the map."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    k = np.arange(len(val.simulated))
+    for i, (ax, name) in enumerate(zip(axes, ("roll", "pitch", "yaw"), strict=True)):
+        kk = np.append(k, len(k))  # close the last wingbeat's step
+        ax.step(kk, np.append(val.simulated[:, i], val.simulated[-1, i]) * 1e6, where="post",
+                label="simulation")
+        ax.step(kk, np.append(val.predicted[:, i], val.predicted[-1, i]) * 1e6, where="post",
+                ls="--", label="map (eq. 9)")
+        ax.set_ylabel(f"{name} [$\\mu$N m]")
+        ax.set_title(f"{name}: NRMSE {val.nrmse[name]:.3f}", fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("wingbeat")
     fig.tight_layout()
     return fig

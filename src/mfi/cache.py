@@ -1,0 +1,70 @@
+"""On-disk cache of identified models, keyed by everything they depend on.
+
+The key hashes the model (preset values, aerodynamic switches, roll parameterisation,
+numerics, wind), the identification settings and the code version (package version and the
+bytes of the physics and identification sources), so that a changed preset or a changed kernel
+never returns a stale map.  The directory is ``$MFI_CACHE_DIR`` or ``~/.cache/mfi``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from functools import cache
+from pathlib import Path
+
+import mfi
+from mfi.identify import IdentifiedModel, Progress, identify
+from mfi.io import write_json_atomic
+from mfi.model import Model
+
+__all__ = ["cache_dir", "code_version", "identified_model"]
+
+_SOURCES = ("kinematics.py", "model.py", "body.py", "aero/kernels.py", "averaging.py",
+            "identify.py")
+
+
+def cache_dir() -> Path:
+    """Cache directory (created on demand)."""
+    return Path(os.environ.get("MFI_CACHE_DIR") or Path.home() / ".cache" / "mfi")
+
+
+@cache
+def code_version() -> str:
+    """Package version plus a hash of the sources the identified model depends on."""
+    h = hashlib.sha256(mfi.__version__.encode())
+    root = Path(mfi.__file__).parent
+    for name in _SOURCES:
+        h.update((root / name).read_bytes())
+    return f"{mfi.__version__}+{h.hexdigest()[:12]}"
+
+
+def identified_model(model: Model, *, recompute: bool = False, n_sweep: int = 21,
+                     n_random: int = 200, seed: int = 0,
+                     progress: Progress | None = None) -> IdentifiedModel:
+    """The identified model of ``model``, from the cache or computed and cached.
+
+    Parameters
+    ----------
+    recompute : bool
+        Ignore the cache (``--no-cache``); the new result is still written.
+    n_sweep, n_random, seed, progress
+        As :func:`mfi.identify.identify`; part of the key.
+    """
+    blob = json.dumps([model.key(), code_version(), n_sweep, n_random, seed])
+    key = hashlib.sha256(blob.encode()).hexdigest()[:20]
+    path = cache_dir() / f"identified-{key}.json"
+    if not recompute and path.is_file():
+        try:
+            return IdentifiedModel.from_json(json.loads(path.read_text()))
+        except (ValueError, KeyError, TypeError):
+            pass  # a corrupt or older entry is recomputed
+    ident = identify(model, n_sweep=n_sweep, n_random=n_random, seed=seed, progress=progress,
+                     key=key)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(path, ident.to_json())
+    except OSError:
+        pass  # a read-only cache directory costs time, not correctness
+    return ident
