@@ -13,3 +13,17 @@ def model():
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _private_cache_dir(tmp_path_factory):
+    """Keep the identified-model cache of the test run out of the user's home."""
+    import os
+
+    old = os.environ.get("MFI_CACHE_DIR")
+    os.environ["MFI_CACHE_DIR"] = str(tmp_path_factory.mktemp("mfi-cache"))
+    yield
+    if old is None:
+        os.environ.pop("MFI_CACHE_DIR", None)
+    else:
+        os.environ["MFI_CACHE_DIR"] = old

@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from mfi.cli import main
@@ -75,3 +76,38 @@ def test_identify_json_contract(capsys, tmp_path, monkeypatch):
         assert (tmp_path / "id" / name).stat().st_size > 0
     code, _, err = run(capsys, "identify", "--roll-parameterization", "wobble")
     assert code == 2 and "unknown roll parameterization" in err
+
+
+HOVER_COLUMNS = ("wingbeat,t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,qw,qx,qy,qz,wx_radps,wy_radps,"
+                 "wz_radps,roll_rad,pitch_rad,yaw_rad,alpha_r,alpha_l,gamma,f_hz")
+
+
+def test_hover_csv_columns_and_json(capsys, tmp_path):
+    code, out, _ = run(capsys, "hover", "--wingbeats", "30", "--position-mm", "2,-3,1",
+                       "--attitude-deg", "5,-5,10", "--out", str(tmp_path), "--json")
+    assert code == 0
+    obj = json.loads(out)
+    assert set(obj) >= {"controller", "preset", "preset_parameters", "roll_parameterization",
+                        "wingbeats", "f0_hz", "recovered_at_wingbeat", "recovered_at_s",
+                        "final_position_error_mm", "final_attitude_error_deg",
+                        "chatter_position_mm", "chatter_attitude_deg", "status", "csv", "figure"}
+    assert obj["controller"] == "lqr" and obj["status"] == "ok" and obj["wingbeats"] == 30
+    lines = (tmp_path / "hover.csv").read_text().splitlines()
+    assert lines[0] == HOVER_COLUMNS
+    assert len(lines) == 32
+    first = lines[1].split(",")
+    assert float(first[2]) == pytest.approx(2e-3) and float(first[17]) == pytest.approx(
+        np.radians(10.0))
+    assert lines[-1].endswith(",,,,")  # no parameters after the last boundary
+    assert (tmp_path / "hover.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["hover", "--controller", "pid"], "unknown controller"),
+    (["hover", "--position-mm", "1,2"], "--position-mm needs three"),
+    (["hover", "--attitude-deg", "a,b,c"], "--attitude-deg needs three"),
+    (["hover", "--wingbeats", "0"], "--wingbeats must be at least 1"),
+])
+def test_hover_bad_arguments(capsys, args, needle):
+    code, _, err = run(capsys, *args)
+    assert code == 2 and needle in err and err.count("\n") == 1

@@ -122,6 +122,64 @@ def identify(preset: PresetOpt = "mfi", roll_parameterization: RollOpt = "paper"
         f"Fig. 6 NRMSE: {val.nrmse}", f"wrote {', '.join(files.values())}"])
 
 
+def _triple(text: str, option: str) -> tuple[float, float, float]:
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != 3 or not all(v == v and abs(v) != float("inf") for v in vals):
+        raise MfiInputError(f"{option} needs three finite numbers separated by commas, e.g. "
+                            f"{option} 15,40,-20; got {text!r}")
+    return vals  # type: ignore[return-value]
+
+
+@app.command()
+def hover(preset: PresetOpt = "mfi",
+          controller: Annotated[str, typer.Option(help="Controller: lqr (default), paper, "
+                                                  "paper-monotone.")] = "lqr",
+          wingbeats: Annotated[int, typer.Option(help="Wingbeats to fly.")] = 200,
+          position_mm: Annotated[str, typer.Option("--position-mm", help="Initial position "
+                                                   "X,Y,Z [mm].")] = "15,40,-20",
+          attitude_deg: Annotated[str, typer.Option("--attitude-deg", help="Initial attitude "
+                                                    "ROLL,PITCH,YAW [deg], ZYX.")] = "30,-45,60",
+          out: Annotated[Path, typer.Option(help="Output directory.")] = Path("mfi-out/hover"),
+          as_json: JsonOpt = False) -> None:
+    """Recover hover from a displaced start: the paper's scenario by default (Fig. 7)."""
+    from mfi.control.registry import build_controller
+    from mfi.experiments.hover import run_hover, write_hover
+
+    if wingbeats < 1:
+        raise MfiInputError(f"--wingbeats must be at least 1, got {wingbeats}")
+    pos = _triple(position_mm, "--position-mm")
+    att = _triple(attitude_deg, "--attitude-deg")
+    model = _model(preset)
+    with _Progress("identifying torque maps", enabled=sys.stderr.isatty()) as bar:
+        ctl, fly_model, f0 = build_controller(controller, model, progress=bar)
+    res = run_hover(ctl, fly_model, wingbeats, pos, att, f0_hz=f0)
+    files = write_hover(res, out)
+    m = res.metrics
+    obj = {"controller": res.controller, "preset": model.preset.name,
+           "preset_parameters": model.preset.summary(),
+           "roll_parameterization": res.roll_parameterization, "wingbeats": wingbeats,
+           "f0_hz": f0, "recovered_at_wingbeat": m.recovered_at_wingbeat,
+           "recovered_at_s": m.recovered_at_s,
+           "final_position_error_mm": m.final_position_error_mm,
+           "final_attitude_error_deg": m.final_attitude_error_deg,
+           "chatter_position_mm": m.chatter_position_mm,
+           "chatter_attitude_deg": m.chatter_attitude_deg,
+           "saturated_fraction": m.saturated_fraction,
+           "status": res.record.status, **files}
+    k = m.recovered_at_wingbeat
+    _emit(obj, as_json, [
+        f"controller {res.controller} on {res.roll_parameterization} kinematics, f0 = "
+        f"{f0:.2f} Hz, from {pos} mm and {att} deg",
+        (f"recovered at wingbeat {k} ({m.recovered_at_s * 1e3:.0f} ms)" if k is not None
+         else "not recovered") + f"; status: {res.record.status}",
+        f"final error {m.final_position_error_mm:.2f} mm, {m.final_attitude_error_deg:.2f} deg; "
+        f"chatter {m.chatter_position_mm:.2f} mm, {m.chatter_attitude_deg:.2f} deg",
+        f"wrote {files['csv']} and {files['figure']}"])
+
+
 @app.callback()
 def _root() -> None:
     """mfi: flight simulation and hover control of micromechanical flying insects."""

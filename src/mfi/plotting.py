@@ -120,3 +120,44 @@ def validation_figure(val):
     axes[-1].set_xlabel("wingbeat")
     fig.tight_layout()
     return fig
+
+
+def hover_figure(res):
+    """Paper Fig. 7: position and orientation against time, wing parameters per wingbeat."""
+    from mfi.body import euler_from_quat
+
+    rec = res.record
+    t_ms = rec.t_s * 1e3
+    eul = np.degrees(euler_from_quat(rec.states[:, 6:10]))
+    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True,
+                             gridspec_kw={"height_ratios": [2, 2, 1.2, 1]})
+    for i, lab in enumerate(("x", "y", "z")):
+        axes[0].plot(t_ms, rec.states[:, i] * 1e3, label=lab)
+    axes[0].set_ylabel("position [mm]")
+    for i, lab in enumerate(("roll", "pitch", "yaw")):
+        axes[1].plot(t_ms, eul[:, i], label=lab)
+    axes[1].set_ylabel("attitude [deg]")
+    if rec.wingbeats:
+        tk = np.append(t_ms[:-1], t_ms[-1])
+        for i, lab in enumerate((r"$\alpha_r$", r"$\alpha_l$", r"$\gamma$")):
+            axes[2].step(tk, np.append(rec.params[:, i], rec.params[-1, i]), where="post",
+                         label=lab)
+        axes[3].step(tk, np.append(rec.params[:, 3], rec.params[-1, 3]), where="post",
+                     color="C3")
+    axes[2].set_ylabel("parameters")
+    axes[2].set_ylim(-1.1, 1.1)
+    axes[3].set_ylabel("f [Hz]")
+    axes[3].set_xlabel("time [ms]")
+    m = res.metrics
+    k = m.recovered_at_wingbeat
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        if k is not None:
+            ax.axvline(rec.t_s[k] * 1e3, color="0.5", ls=":")
+    for ax in axes[:3]:
+        ax.legend(fontsize=8, ncol=3, loc="upper right")
+    rec_txt = f"recovered at wingbeat {k}" if k is not None else "not recovered"
+    fig.suptitle(f"controller {res.controller} ({res.roll_parameterization} kinematics): "
+                 f"{rec_txt}; status {rec.status}")
+    fig.tight_layout()
+    return fig

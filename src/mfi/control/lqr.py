@@ -1,0 +1,163 @@
+"""Full-state discrete LQR on the linearised wingbeat map, with integral action ("lqr").
+
+Design (``design_lqr``): the 12-state error model ``e_{k+1} = A e_k + B du_k`` about the trim
+orbit (:mod:`mfi.control.trim`), augmented with integrators of the heading-frame position error
+and of the yaw error, ``z_{k+1} = z_k + C e_k``; weights by Bryson's rule; gain from the discrete
+algebraic Riccati equation (``scipy.linalg.solve_discrete_are``).
+
+Law (``lqr_update``, compiled): ``u = sat(u* - K [e; z])`` with the parameter box
+``[-1, 1]^3 x f0 [1 - rho, 1 + rho]``, the alphas clipped with pitch before yaw
+(:func:`saturate`); the integrators only integrate while no input saturates
+(conditional integration against wind-up).  Errors are taken in the heading frame, so a large
+yaw error does not turn position corrections into the wrong direction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+from numba import njit
+
+from mfi.control.errors import ERROR_SIZE, state_error
+from mfi.control.trim import Linearization
+
+__all__ = ["LQRWeights", "LQRController", "design_lqr", "lqr_update"]
+
+N_INT = 4  # integrators: position (3, heading frame) and yaw
+
+
+@dataclass(frozen=True)
+class LQRWeights:
+    """Bryson-rule scales: the size of each error that costs as much as a full input.
+
+    SI units; the integrals in m·wingbeat and rad·wingbeat.  The defaults were chosen on the
+    paper's initial condition and nine random ones of the same size (seed 0), looking at the
+    worst recovery time; ``docs/control.md`` lists the sweep.
+    """
+
+    position_m: float = 0.003
+    velocity_mps: float = 0.05
+    tilt_rad: float = 0.15
+    yaw_rad: float = 0.15
+    rate_radps: float = 5.0
+    integral_position: float = 1.0
+    integral_yaw: float = 3.0
+    alpha: float = 0.45
+    gamma: float = 0.6
+    frequency_fraction: float = 0.05
+
+
+@dataclass(frozen=True)
+class LQRController:
+    """The compiled LQR law with its data; ``init`` and ``update`` as :func:`mfi.sim.simulate`.
+
+    Attributes
+    ----------
+    K : (4, 16) gain.  trim_state : (13,).  trim_params : (4,).
+    lo, hi : (4,) parameter limits.  poles : closed-loop eigenvalues of the design model.
+    """
+
+    K: np.ndarray
+    trim_state: np.ndarray
+    trim_params: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    poles: np.ndarray
+    name: str = "lqr"
+    roll_parameterization: str = "antisymmetric"
+    weights: LQRWeights = field(default_factory=LQRWeights)
+
+    def init(self) -> np.ndarray:
+        return np.zeros(N_INT)
+
+    def update(self, x: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        u = np.empty(4)
+        c_next = np.empty(N_INT)
+        lqr_update(np.asarray(x, dtype=float), c, self.K, self.trim_state, self.trim_params,
+                   self.lo, self.hi, u, c_next, np.empty(ERROR_SIZE))
+        return u, c_next
+
+
+@njit(cache=True)
+def saturate(u, lo, hi):
+    """Clip ``u`` into the parameter box in place, pitch before yaw; True if anything clipped.
+
+    ``alpha_r, alpha_l`` are split into a symmetric part ``s`` (pitch) and an antisymmetric part
+    ``a`` (yaw), ``alpha_{r,l} = s +- a``.  Clipping each alpha on its own would let a large yaw
+    command (10x the authority) eat the pitch torque; instead ``s`` is clipped to the box first
+    and ``a`` gets what is left, ``|a| <= 1 - |s|`` (the box is [-1, 1] for both alphas).
+    """
+    s = 0.5 * (u[0] + u[1])
+    a = 0.5 * (u[0] - u[1])
+    clipped = False
+    if abs(s) > 1.0:
+        s = 1.0 if s > 0 else -1.0
+        clipped = True
+    room = 1.0 - abs(s)
+    if abs(a) > room:
+        a = room if a > 0 else -room
+        clipped = True
+    u[0] = s + a
+    u[1] = s - a
+    for i in range(2, 4):
+        if u[i] < lo[i]:
+            u[i] = lo[i]
+            clipped = True
+        elif u[i] > hi[i]:
+            u[i] = hi[i]
+            clipped = True
+    return clipped
+
+
+@njit(cache=True)
+def lqr_update(x, c, K, xs, us, lo, hi, u, c_next, e):
+    """``u = sat(u* - K [e(x); c])``; ``c_next`` the integrators after this wingbeat."""
+    state_error(x, xs, e)
+    for i in range(4):
+        acc = us[i]
+        for j in range(ERROR_SIZE):
+            acc -= K[i, j] * e[j]
+        for j in range(N_INT):
+            acc -= K[i, ERROR_SIZE + j] * c[j]
+        u[i] = acc
+    saturated = saturate(u, lo, hi)
+    for j in range(N_INT):
+        c_next[j] = c[j]
+    if not saturated:
+        c_next[0] += e[0]
+        c_next[1] += e[1]
+        c_next[2] += e[2]
+        c_next[3] += e[8]
+
+
+def design_lqr(lin: Linearization, f0_hz: float, rho: float,
+               weights: LQRWeights | None = None,
+               roll_parameterization: str = "antisymmetric") -> LQRController:
+    """Discrete LQR with integral action for the linearised wingbeat map.
+
+    The frequency is limited to ``f0 (1 +- rho)`` about the hover frequency ``f0`` of the lift
+    fit (MODEL.md section 4), the same limits as the paper's controller.
+    """
+    w = weights or LQRWeights()
+    A, B = lin.A, lin.B
+    n, m = ERROR_SIZE, 4
+    C = np.zeros((N_INT, n))
+    C[0, 0] = C[1, 1] = C[2, 2] = 1.0
+    C[3, 8] = 1.0
+    Aa = np.block([[A, np.zeros((n, N_INT))], [C, np.eye(N_INT)]])
+    Ba = np.vstack([B, np.zeros((N_INT, m))])
+    q = np.r_[[w.position_m] * 3, [w.velocity_mps] * 3, [w.tilt_rad] * 2, w.yaw_rad,
+              [w.rate_radps] * 3, [w.integral_position] * 3, w.integral_yaw]
+    f_trim = lin.trim.params[3]
+    r = np.r_[w.alpha, w.alpha, w.gamma, w.frequency_fraction * f_trim]
+    Q, R = np.diag(1.0 / q ** 2), np.diag(1.0 / r ** 2)
+    P = scipy.linalg.solve_discrete_are(Aa, Ba, Q, R)
+    K = np.linalg.solve(R + Ba.T @ P @ Ba, Ba.T @ P @ Aa)
+    poles = np.linalg.eigvals(Aa - Ba @ K)
+    lo = np.r_[-1.0, -1.0, -1.0, f0_hz * (1 - rho)]
+    hi = np.r_[1.0, 1.0, 1.0, f0_hz * (1 + rho)]
+    return LQRController(K=K, trim_state=lin.trim.state.copy(), trim_params=lin.trim.params.copy(),
+                         lo=lo, hi=hi, poles=poles, roll_parameterization=roll_parameterization,
+                         weights=w)

@@ -1,0 +1,136 @@
+"""The periodic hover orbit and the wingbeat map linearised about it.
+
+The state sampled at wingbeat boundaries, ``x_{k+1} = F(x_k, u_k)``, does not stay at rest for
+zero parameters: within a wingbeat the body rocks (Fig. 2), so the orbit that repeats itself
+has a non-zero velocity, attitude and rate at the boundaries.  :func:`find_trim` solves
+``F(x*, u*) = x*`` (position returns, yaw 0) for the 12 unknowns ``v, roll, pitch, omega_b,
+alpha_r, alpha_l, gamma, f``; :func:`linearize` gives ``A = dF/dx`` and ``B = dF/du`` in the
+error coordinates of :mod:`mfi.control.errors` by central differences.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import root
+
+from mfi.averaging import lift_fit
+from mfi.body import euler_from_quat, quat_from_euler
+from mfi.control.errors import ERROR_SIZE, state_error, state_from_error
+from mfi.errors import MfiInputError
+from mfi.model import Model
+from mfi.sim import wingbeat
+
+__all__ = ["Trim", "find_trim", "Linearization", "linearize"]
+
+# scales of the unknowns (v [m/s], angles [rad], rates [rad/s], parameters, f [Hz])
+_X_SCALE = np.array([0.01, 0.01, 0.01, 0.01, 0.01, 1.0, 1.0, 1.0, 0.01, 0.01, 0.01, 1.0])
+
+
+@dataclass(frozen=True)
+class Trim:
+    """Periodic hover orbit at wingbeat boundaries.
+
+    Attributes
+    ----------
+    state : (13,) state at the start of each wingbeat of the orbit (position 0, yaw 0).
+    params : (4,) ``(alpha_r, alpha_l, gamma, f)`` that keep it.
+    residual : float, largest error of ``F(x*, u*) - x*`` in error coordinates.
+    """
+
+    state: np.ndarray
+    params: np.ndarray
+    residual: float
+
+    @property
+    def attitude_rad(self) -> np.ndarray:
+        return euler_from_quat(self.state[6:10])
+
+
+def _unpack(z):
+    z = z * _X_SCALE
+    x = np.zeros(13)
+    x[3:6] = z[0:3]
+    x[6:10] = quat_from_euler(z[3], z[4], 0.0)
+    x[10:13] = z[5:8]
+    return x, z[8:12]
+
+
+def _residual(model: Model, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    x1, _ = wingbeat(model, x, u)
+    e = np.empty(ERROR_SIZE)
+    state_error(x1, x, e)
+    e[0:3] = x1[0:3] - x[0:3]
+    return e
+
+
+def find_trim(model: Model, tol: float = 1e-12) -> Trim:
+    """Solve for the periodic hover orbit of ``model``.
+
+    Raises
+    ------
+    MfiInputError
+        If the solver does not converge (an unflyable preset).
+    """
+    f0 = lift_fit(model).f0_hz
+    z0 = np.zeros(12)
+    z0[11] = f0
+
+    def fun(z):
+        x, u = _unpack(z)
+        r = _residual(model, x, u)
+        # position in mm, velocity in mm/s, angles in mrad, rates in rad/s: comparable sizes
+        return r * np.r_[1e3, 1e3, 1e3, 1e3, 1e3, 1e3, 1e3, 1e3, 1e3, 1.0, 1.0, 1.0]
+
+    sol = root(fun, z0 / _X_SCALE, method="hybr", options={"xtol": 1e-13})
+    x, u = _unpack(sol.x)
+    res = float(np.abs(_residual(model, x, u)).max())
+    if not np.all(np.isfinite(sol.x)) or res > 1e-9 or abs(u[3] / f0 - 1) > 0.1 \
+            or np.any(np.abs(u[:3]) > 1):
+        raise MfiInputError(f"no hover orbit found for preset {model.preset.name!r} (residual "
+                            f"{res:.2e}); check the preset's mass and wing geometry")
+    return Trim(state=x, params=u, residual=res)
+
+
+@dataclass(frozen=True)
+class Linearization:
+    """``e_{k+1} = A e_k + B (u_k - u*)`` in the error coordinates about a trim orbit.
+
+    Attributes
+    ----------
+    A : (12, 12).  B : (12, 4).  trim : Trim.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    trim: Trim
+
+
+def _err(x1, xs):
+    e = np.empty(ERROR_SIZE)
+    state_error(x1, xs, e)
+    return e
+
+
+def linearize(model: Model, trim: Trim, dx: np.ndarray | None = None,
+              du: np.ndarray | None = None) -> Linearization:
+    """Central-difference Jacobians of the wingbeat map at the trim orbit."""
+    xs, us = trim.state, trim.params
+    dx = np.r_[[1e-5] * 3, [1e-4] * 3, [1e-5] * 3, [1e-3] * 3] if dx is None else dx
+    du = np.r_[1e-4, 1e-4, 1e-4, 1e-4 * us[3]] if du is None else du
+    A = np.empty((ERROR_SIZE, ERROR_SIZE))
+    B = np.empty((ERROR_SIZE, 4))
+    for j in range(ERROR_SIZE):
+        d = np.zeros(ERROR_SIZE)
+        d[j] = dx[j]
+        xp = wingbeat(model, state_from_error(d, xs), us)[0]
+        xm = wingbeat(model, state_from_error(-d, xs), us)[0]
+        A[:, j] = (_err(xp, xs) - _err(xm, xs)) / (2 * dx[j])
+    for j in range(4):
+        d = np.zeros(4)
+        d[j] = du[j]
+        xp = wingbeat(model, xs, us + d)[0]
+        xm = wingbeat(model, xs, us - d)[0]
+        B[:, j] = (_err(xp, xs) - _err(xm, xs)) / (2 * du[j])
+    return Linearization(A=A, B=B, trim=trim)
