@@ -180,6 +180,86 @@ def hover(preset: PresetOpt = "mfi",
         f"wrote {files['csv']} and {files['figure']}"])
 
 
+@app.command()
+def bench(preset: PresetOpt = "mfi",
+          flights: Annotated[int, typer.Option(help="Flights in the batch run.")] = 128,
+          wingbeats: Annotated[int, typer.Option(help="Wingbeats per flight.")] = 200,
+          seconds: Annotated[float, typer.Option(help="Minimum time per measurement [s].")] = 2.0,
+          as_json: JsonOpt = False) -> None:
+    """Wingbeats per second: one flight, a batch on all cores, the plain numpy reference."""
+    from mfi.control.registry import build_controller
+    from mfi.experiments.bench import run_bench
+
+    if flights < 1 or wingbeats < 1 or not seconds > 0:
+        raise MfiInputError("--flights and --wingbeats must be at least 1 and --seconds "
+                            "positive")
+    ctl, m, _ = build_controller("lqr", _model(preset))
+    res = run_bench(m, ctl, wingbeats=wingbeats, flights=flights, min_seconds=seconds)
+    obj = res.to_json()
+    r = obj["ratios"]
+    _emit(obj, as_json, [
+        f"steps per wingbeat {res.steps_per_wingbeat}, span stations {res.span_stations}, "
+        f"{res.flops_per_wingbeat / 1e6:.2f} Mflop per wingbeat ({res.cpu})",
+        f"single flight, one core : {res.single_wps:10.0f} wingbeats/s",
+        f"batch of {res.batch_flights}, {res.threads} threads: {res.batch_wps:10.0f} "
+        f"wingbeats/s ({r['batch_over_single']:.2f}x single)",
+        f"numpy reference         : {res.reference_wps:10.2f} wingbeats/s (single is "
+        f"{r['single_over_reference']:.0f}x)",
+        f"arithmetic limit        : {res.limit_wps:10.0f} wingbeats/s SIMD, "
+        f"{res.limit_scalar_wps:.0f} scalar (batch is {r['limit_over_batch']:.1f}x and "
+        f"{r['scalar_limit_over_batch']:.1f}x below)"])
+
+
+@app.command()
+def montecarlo(preset: PresetOpt = "mfi",
+               n: Annotated[int, typer.Option("--n", help="Number of flights.")] = 1000,
+               seed: Annotated[int, typer.Option(help="Seed of the random draws.")] = 0,
+               max_position_mm: Annotated[float, typer.Option(
+                   "--max-position-mm", help="Each initial position component in +-this.")] = 40.0,
+               max_attitude_deg: Annotated[float, typer.Option(
+                   "--max-attitude-deg", help="Each initial Euler angle in +-this.")] = 60.0,
+               mass_error_pct: Annotated[float, typer.Option(
+                   "--mass-error-pct", help="Flight mass off by up to +-this percent.")] = 0.0,
+               inertia_error_pct: Annotated[float, typer.Option(
+                   "--inertia-error-pct", help="Each principal inertia off by up to +-this "
+                   "percent.")] = 0.0,
+               wingbeats: Annotated[int, typer.Option(help="Wingbeats per flight.")] = 200,
+               controller: Annotated[str, typer.Option(help="Controller (lqr runs compiled).")
+                                     ] = "lqr",
+               chunk: Annotated[int, typer.Option(help="Flights per chunk (unit of progress, "
+                                                  "resume and distribution).")] = 250,
+               out: Annotated[Path, typer.Option(help="Output directory.")] = Path(
+                   "mfi-out/montecarlo"),
+               resume: Annotated[bool, typer.Option("--resume", help="Continue the run in "
+                                                    "--out.")] = False,
+               scheduler: Annotated[str | None, typer.Option(
+                   "--scheduler", help="Dask scheduler address (tcp://host:port).")] = None,
+               as_json: JsonOpt = False) -> None:
+    """Recoveries from random initial conditions: success rate and basin of attraction."""
+    from mfi.control.registry import CONTROLLERS
+    from mfi.experiments.montecarlo import MonteCarloSpec, run_montecarlo
+
+    if controller not in CONTROLLERS:
+        raise MfiInputError(f"unknown controller {controller!r}; use one of {list(CONTROLLERS)}")
+    _model(preset)  # validate the preset before any output is written
+    spec = MonteCarloSpec(n=n, seed=seed, max_position_mm=max_position_mm,
+                          max_attitude_deg=max_attitude_deg, mass_error_pct=mass_error_pct,
+                          inertia_error_pct=inertia_error_pct, wingbeats=wingbeats,
+                          controller=controller, preset=preset, chunk=chunk)
+    try:
+        with _Progress("flights", enabled=sys.stderr.isatty()) as bar:
+            res = run_montecarlo(spec, out, resume=resume, scheduler=scheduler, progress=bar)
+    except KeyboardInterrupt:
+        sys.stderr.write(f"mfi: interrupted; finished chunks are kept in {out}, continue with "
+                         "--resume\n")
+        sys.exit(130)
+    obj = {k: res[k] for k in ("n", "seed", "success_rate", "median_recovery_wingbeats",
+                               "failures", "failures_total", "table", "figure")}
+    _emit(obj, as_json, [f"{res['success_rate'] * 100:.1f} % of {n} flights recovered, median "
+                         f"{res['median_recovery_wingbeats']} wingbeats",
+                         f"wrote {res['table']} and {res['figure']}"])
+
+
 @app.callback()
 def _root() -> None:
     """mfi: flight simulation and hover control of micromechanical flying insects."""

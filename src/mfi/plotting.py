@@ -161,3 +161,32 @@ def hover_figure(res):
                  f"{rec_txt}; status {rec.status}")
     fig.tight_layout()
     return fig
+
+
+def basin_figure(rows, spec):
+    """Basin of attraction: recovery against initial attitude and position magnitude."""
+    att = np.array([max(abs(float(r[k])) for k in ("roll0_deg", "pitch0_deg", "yaw0_deg"))
+                    for r in rows])
+    pos = np.array([np.linalg.norm([float(r[k]) for k in ("x0_mm", "y0_mm", "z0_mm")])
+                    for r in rows])
+    ok = np.array([r["recovered"] == "1" for r in rows])
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.3))
+    a.scatter(att[ok], pos[ok], s=6, c="C2", label=f"recovered ({ok.sum()})")
+    a.scatter(att[~ok], pos[~ok], s=10, c="C3", marker="x", label=f"not ({(~ok).sum()})")
+    a.set_xlabel("largest initial |angle| [deg]")
+    a.set_ylabel("initial |position| [mm]")
+    a.legend(fontsize=8)
+    edges = np.linspace(0, max(spec.max_attitude_deg, 1e-9), 9)
+    idx = np.clip(np.digitize(att, edges) - 1, 0, len(edges) - 2)
+    rate = [ok[idx == i].mean() if np.any(idx == i) else np.nan for i in range(len(edges) - 1)]
+    b.bar(0.5 * (edges[1:] + edges[:-1]), rate, width=np.diff(edges) * 0.9, color="C0")
+    b.set_ylim(0, 1.05)
+    b.set_xlabel("largest initial |angle| [deg]")
+    b.set_ylabel("success rate")
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{spec.controller}: {ok.mean() * 100:.1f} % of {len(rows)} flights recovered "
+                 f"(seed {spec.seed}, mass error {spec.mass_error_pct:g} %, inertia error "
+                 f"{spec.inertia_error_pct:g} %)")
+    fig.tight_layout()
+    return fig

@@ -194,7 +194,7 @@ Controller = Callable[[int, np.ndarray], np.ndarray]
 
 def simulate(model: Model, x0: np.ndarray, schedule: np.ndarray | None = None, *,
              controller=None, n_wingbeats: int | None = None,
-             record_within: bool = False) -> FlightRecord:
+             record_within: bool = False, packed: np.ndarray | None = None) -> FlightRecord:
     """Simulate a flight, open loop from a parameter schedule or closed loop with a controller.
 
     Parameters
@@ -211,6 +211,9 @@ def simulate(model: Model, x0: np.ndarray, schedule: np.ndarray | None = None, *
         Number of wingbeats with a controller (defaults to ``len(schedule)``).
     record_within : bool
         Also record the state and wrench at every RK4 step.
+    packed : array, optional
+        Physics parameters to fly with instead of ``model.packed`` (a perturbed model, see
+        :func:`mfi.batch.perturbed_packed`).
 
     Returns
     -------
@@ -226,7 +229,8 @@ def simulate(model: Model, x0: np.ndarray, schedule: np.ndarray | None = None, *
     if n_wingbeats is None or n_wingbeats < 0:
         raise MfiInputError("n_wingbeats must be a non-negative integer")
     n = model.numerics.steps_per_wingbeat
-    P, span = model.packed, model.span
+    P = model.packed if packed is None else np.ascontiguousarray(packed, dtype=float)
+    span = model.span
     X = np.empty((n_wingbeats + 1, STATE_SIZE))
     U = np.empty((n_wingbeats, 4))
     W = np.empty((n_wingbeats, 6))

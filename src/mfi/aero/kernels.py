@@ -53,7 +53,6 @@ def wing_wrench(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out):
     out : array, shape (2, 3, 6)
         Overwritten.
     """
-    out[:] = 0.0
     rho, Phi, x0 = P[11], P[10], P[6]
     on_tr, on_rot, on_am = P[13], P[14], P[15]
     c_rot = math.pi * (0.75 - x0)
@@ -78,6 +77,10 @@ def wing_wrench(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out):
         h0, h1, h2 = P[7], s * P[8], P[9]
         # added-mass normal acceleration: vdot_n = s (r (phi'' cos th - phi' th' sin th) + c/4 th'')
         am_a = ddphi * ct - dphi * dth * st
+        # per-term accumulators (force, torque) of this wing: tr, rot, am
+        tf0 = tf1 = tf2 = tt0 = tt1 = tt2 = 0.0
+        rf0 = rf1 = rf2 = rt0 = rt1 = rt2 = 0.0
+        af0 = af1 = af2 = at0 = at1 = at2 = 0.0
         for j in range(M):
             r, c, dr = span[0, j], span[1, j], span[2, j]
             x_0, x_1, x_2 = h0 + r * es0, h1 + r * es1, h2
@@ -91,48 +94,57 @@ def wing_wrench(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out):
             un = up0 * n0 + up1 * n1 + up2 * n2
             U = math.sqrt(up0 * up0 + up1 * up1 + up2 * up2)
             if U > 0.0:
-                a = math.atan2(abs(un), uc)
-                ap = min(a, math.pi - a)
+                # alpha' = min(alpha, pi - alpha) with alpha = atan2(|u_n|, u_c)
+                ap = math.atan2(abs(un), abs(uc))
                 cl = 0.225 + 1.58 * math.sin(2.13 * ap - 7.20 * _DEG)
                 cd = 1.92 - 1.55 * math.cos(2.04 * ap - 9.82 * _DEG)
-                q = 0.5 * rho * U * U * c * dr * on_tr
-                uh0, uh1, uh2 = up0 / U, up1 / U, up2 / U
-                sl = -_sign(un) * _sign(uc)
-                el0, el1, el2 = cross(es0, es1, es2, uh0, uh1, uh2)
-                F0 = q * (cl * sl * el0 - cd * uh0)
-                F1 = q * (cl * sl * el1 - cd * uh1)
-                F2 = q * (cl * sl * el2 - cd * uh2)
+                q = 0.5 * rho * U * c * dr * on_tr  # times U^2 / U: u_perp is not normalised
+                sl = -_sign(un) * _sign(uc) * cl
+                el0, el1, el2 = cross(es0, es1, es2, up0, up1, up2)
+                F0 = q * (sl * el0 - cd * up0)
+                F1 = q * (sl * el1 - cd * up1)
+                F2 = q * (sl * el2 - cd * up2)
                 T0, T1, T2 = cross(x_0, x_1, x_2, F0, F1, F2)
-                o = out[wing, 0]
-                o[0] += F0
-                o[1] += F1
-                o[2] += F2
-                o[3] += T0
-                o[4] += T1
-                o[5] += T2
+                tf0 += F0
+                tf1 += F1
+                tf2 += F2
+                tt0 += T0
+                tt1 += T1
+                tt2 += T2
                 # rotational force along n_F = -sign(u_n) n, pitch-up rate th' (de_LE/dth . n_F)
                 sn = -_sign(un)
                 k = c_rot * rho * c * c * U * dth * (dle_n * sn) * dr * sn * on_rot
                 F0, F1, F2 = k * n0, k * n1, k * n2
                 T0, T1, T2 = cross(x_0, x_1, x_2, F0, F1, F2)
-                o = out[wing, 1]
-                o[0] += F0
-                o[1] += F1
-                o[2] += F2
-                o[3] += T0
-                o[4] += T1
-                o[5] += T2
+                rf0 += F0
+                rf1 += F1
+                rf2 += F2
+                rt0 += T0
+                rt1 += T1
+                rt2 += T2
             vdn = s * (r * am_a + 0.25 * c * ddth)
             k = -rho * 0.25 * math.pi * c * c * vdn * dr * on_am
             F0, F1, F2 = k * n0, k * n1, k * n2
             T0, T1, T2 = cross(x_0, x_1, x_2, F0, F1, F2)
-            o = out[wing, 2]
-            o[0] += F0
-            o[1] += F1
-            o[2] += F2
-            o[3] += T0
-            o[4] += T1
-            o[5] += T2
+            af0 += F0
+            af1 += F1
+            af2 += F2
+            at0 += T0
+            at1 += T1
+            at2 += T2
+        _store(out, wing, 0, tf0, tf1, tf2, tt0, tt1, tt2)
+        _store(out, wing, 1, rf0, rf1, rf2, rt0, rt1, rt2)
+        _store(out, wing, 2, af0, af1, af2, at0, at1, at2)
+
+
+@njit(cache=True)
+def _store(out, wing, term, f0, f1, f2, t0, t1, t2):
+    out[wing, term, 0] = f0
+    out[wing, term, 1] = f1
+    out[wing, term, 2] = f2
+    out[wing, term, 3] = t0
+    out[wing, term, 4] = t1
+    out[wing, term, 5] = t2
 
 
 @njit(cache=True)

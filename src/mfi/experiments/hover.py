@@ -17,8 +17,8 @@ from mfi.io import ensure_dir, write_csv_atomic
 from mfi.sim import FlightRecord, simulate
 
 __all__ = ["PAPER_POSITION_MM", "PAPER_ATTITUDE_DEG", "RECOVERY_POSITION_MM",
-           "RECOVERY_ATTITUDE_DEG", "HoverResult", "recovery_metrics", "run_hover",
-           "write_hover", "CSV_COLUMNS"]
+           "RECOVERY_ATTITUDE_DEG", "HoverResult", "recovery_metrics", "recovery_table",
+           "run_hover", "write_hover", "CSV_COLUMNS"]
 
 PAPER_POSITION_MM = (15.0, 40.0, -20.0)
 PAPER_ATTITUDE_DEG = (30.0, -45.0, 60.0)
@@ -43,26 +43,51 @@ class RecoveryMetrics:
     saturated_fraction: float  # share of wingbeats with some parameter at its limit
 
 
+def recovery_table(states: np.ndarray, completed: np.ndarray | None = None) -> dict:
+    """Recovery figures of flights from their wingbeat-boundary states, vectorised.
+
+    Parameters
+    ----------
+    states : (B, K + 1, 13) states; rows past a flight's last completed wingbeat are ignored.
+    completed : (B,) bool, optional
+        False for flights that stopped early (they never count as recovered).
+
+    Returns
+    -------
+    dict of arrays (B,): ``recovered_at`` (-1 if never), ``final_position_mm``,
+    ``final_attitude_deg``, ``chatter_position_mm``, ``chatter_attitude_deg``.
+    """
+    pos = np.linalg.norm(states[..., 0:3], axis=-1) * 1e3
+    att = np.degrees(np.abs(euler_from_quat(states[..., 6:10])).max(axis=-1))
+    ok = (pos <= RECOVERY_POSITION_MM) & (att <= RECOVERY_ATTITUDE_DEG)
+    # recovered at k: every row from k on is ok; -1 when the last row is not
+    bad_after = np.flip(np.cumsum(np.flip(~ok, axis=1), axis=1), axis=1)  # bad rows >= k
+    good_tail = bad_after == 0
+    k = np.where(good_tail.any(axis=1), np.argmax(good_tail, axis=1), -1)
+    if completed is not None:
+        k = np.where(completed, k, -1)
+    tail = slice(max(0, states.shape[1] - CHATTER_ROWS), None)
+    return {"recovered_at": k, "final_position_mm": pos[:, -1],
+            "final_attitude_deg": att[:, -1], "chatter_position_mm": pos[:, tail].max(axis=1),
+            "chatter_attitude_deg": att[:, tail].max(axis=1)}
+
+
 def recovery_metrics(rec: FlightRecord, lo: np.ndarray | None = None,
                      hi: np.ndarray | None = None) -> RecoveryMetrics:
     """Recovery figures of a flight record; a flight that stopped early never recovers."""
-    pos = np.linalg.norm(rec.states[:, 0:3], axis=1) * 1e3
-    att = np.degrees(np.abs(euler_from_quat(rec.states[:, 6:10])).max(axis=1))
-    ok = (pos <= RECOVERY_POSITION_MM) & (att <= RECOVERY_ATTITUDE_DEG)
-    k = None
-    if rec.status == "ok" and ok[-1]:
-        bad = np.flatnonzero(~ok)
-        k = int(bad[-1] + 1) if len(bad) else 0
-    tail = slice(max(0, len(pos) - CHATTER_ROWS), None)
+    t = recovery_table(rec.states[None], np.array([rec.status == "ok"]))
+    k = int(t["recovered_at"][0])
     sat = 0.0
     if lo is not None and rec.wingbeats:
         at_limit = (rec.params <= lo + 1e-12) | (rec.params >= hi - 1e-12)
         sat = float(at_limit.any(axis=1).mean())
     return RecoveryMetrics(
-        recovered_at_wingbeat=k, recovered_at_s=None if k is None else float(rec.t_s[k]),
-        final_position_error_mm=float(pos[-1]), final_attitude_error_deg=float(att[-1]),
-        chatter_position_mm=float(pos[tail].max()), chatter_attitude_deg=float(att[tail].max()),
-        saturated_fraction=sat)
+        recovered_at_wingbeat=None if k < 0 else k,
+        recovered_at_s=None if k < 0 else float(rec.t_s[k]),
+        final_position_error_mm=float(t["final_position_mm"][0]),
+        final_attitude_error_deg=float(t["final_attitude_deg"][0]),
+        chatter_position_mm=float(t["chatter_position_mm"][0]),
+        chatter_attitude_deg=float(t["chatter_attitude_deg"][0]), saturated_fraction=sat)
 
 
 @dataclass(frozen=True)

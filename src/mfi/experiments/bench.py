@@ -1,0 +1,146 @@
+"""``mfi bench``: wingbeats per second of the compiled kernels against the plain numpy path.
+
+Measured in one run, on the paper's hover scenario under the LQR controller:
+
+* ``single``: one flight, one core (the serial compiled closed-loop kernel);
+* ``batch``: many flights on all numba threads (the parallel kernel);
+* ``reference``: the plain-numpy reference path (:mod:`mfi.aero.reference`) of the same
+  equations, same steps and span stations, open loop at the trim parameters;
+* ``limit``: an estimate of the machine's arithmetic limit, the flops of one wingbeat (counted
+  from the kernel's arithmetic, transcendental functions as 20 flops each) against the peak
+  double-precision rate of the cores (clock x FMA units x SIMD lanes x 2), and the same for
+  scalar code (no SIMD), which is what the kernel compiles to here.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from mfi.aero.reference import wingbeat_reference
+from mfi.batch import simulate_batch_lqr
+from mfi.body import hover_state
+from mfi.model import Model
+
+__all__ = ["BenchResult", "run_bench", "flops_per_wingbeat", "peak_flops"]
+
+# Flops of one blade element per RK4 stage and of the per-wing and per-stage overheads,
+# counted from mfi/aero/kernels.py and mfi/body.py (transcendentals as 20 flops each).
+ELEMENT_FLOPS = 200
+WING_FLOPS = 160
+STAGE_FLOPS = 130
+TRANSCENDENTAL_FLOPS = 20
+
+
+def flops_per_wingbeat(model: Model) -> int:
+    """Estimated floating-point operations of one wingbeat."""
+    n = model.numerics
+    stage = 2 * (n.span_stations * ELEMENT_FLOPS + WING_FLOPS) + STAGE_FLOPS
+    return 4 * n.steps_per_wingbeat * stage
+
+
+def _cpu() -> tuple[float, int, str]:
+    """(clock in Hz, SIMD doubles per vector, CPU name) from /proc/cpuinfo."""
+    mhz, lanes, name = 2.0e3, 2, "unknown"
+    try:
+        text = open("/proc/cpuinfo").read()
+        if m := re.search(r"cpu MHz\s*:\s*([\d.]+)", text):
+            mhz = float(m.group(1))
+        if m := re.search(r"model name\s*:\s*(.+)", text):
+            name = m.group(1).strip()
+        flags = re.search(r"flags\s*:\s*(.+)", text)
+        fl = set(flags.group(1).split()) if flags else set()
+        lanes = 8 if "avx512f" in fl else 4 if "avx2" in fl else 2
+    except OSError:
+        pass
+    return mhz * 1e6, lanes, name
+
+
+def peak_flops(cores: int) -> tuple[float, float, str]:
+    """(SIMD peak, scalar peak) double-precision flop/s of ``cores`` cores, and the CPU name.
+
+    Two FMA units per core (2 flops each) per cycle, times the SIMD lanes for the SIMD peak.
+    """
+    hz, lanes, name = _cpu()
+    scalar = cores * hz * 2 * 2
+    return scalar * lanes, scalar, name
+
+
+@dataclass(frozen=True)
+class BenchResult:
+    single_wps: float
+    batch_wps: float
+    batch_flights: int
+    threads: int
+    reference_wps: float
+    steps_per_wingbeat: int
+    span_stations: int
+    flops_per_wingbeat: int
+    limit_wps: float
+    limit_scalar_wps: float
+    cpu: str
+
+    def to_json(self) -> dict:
+        return {"single": {"wingbeats_per_s": self.single_wps},
+                "batch": {"flights": self.batch_flights, "threads": self.threads,
+                          "wingbeats_per_s": self.batch_wps},
+                "reference": {"wingbeats_per_s": self.reference_wps},
+                "steps_per_wingbeat": self.steps_per_wingbeat,
+                "span_stations": self.span_stations,
+                "limit_wingbeats_per_s": self.limit_wps,
+                "limit_scalar_wingbeats_per_s": self.limit_scalar_wps,
+                "flops_per_wingbeat": self.flops_per_wingbeat,
+                "ratios": {"single_over_reference": self.single_wps / self.reference_wps,
+                           "batch_over_single": self.batch_wps / self.single_wps,
+                           "limit_over_batch": self.limit_wps / self.batch_wps,
+                           "scalar_limit_over_batch": self.limit_scalar_wps / self.batch_wps},
+                "cpu": self.cpu}
+
+
+def _timed(fn, min_seconds: float) -> float:
+    """Seconds per call of ``fn``, repeated for at least ``min_seconds`` (best of the runs)."""
+    best, total = float("inf"), 0.0
+    while total < min_seconds:
+        t = time.perf_counter()
+        fn()
+        dt = time.perf_counter() - t
+        best, total = min(best, dt), total + dt
+    return best
+
+
+def run_bench(model: Model, controller, wingbeats: int = 200, flights: int = 128,
+              reference_wingbeats: int = 2, min_seconds: float = 2.0) -> BenchResult:
+    """Measure the three throughputs (see module docstring); compilation is excluded."""
+    import numba
+
+    x0 = hover_state(np.array([15.0, 40.0, -20.0]) * 1e-3, np.radians([30.0, -45.0, 60.0]))
+    X1 = x0[None, :]
+    XB = np.tile(x0, (flights, 1))
+    simulate_batch_lqr(model, controller, X1, 1, parallel=False)  # compile
+    simulate_batch_lqr(model, controller, XB[:2], 1, parallel=True)
+    t1 = _timed(lambda: simulate_batch_lqr(model, controller, X1, wingbeats, parallel=False),
+                min_seconds)
+    tb = _timed(lambda: simulate_batch_lqr(model, controller, XB, wingbeats, parallel=True),
+                min_seconds)
+    u = controller.trim_params
+    n = model.numerics.steps_per_wingbeat
+
+    def ref():
+        x = controller.trim_state
+        for _ in range(reference_wingbeats):
+            x, _ = wingbeat_reference(x, u, model.packed, model.span, n)
+
+    tr = _timed(ref, min_seconds)
+    threads = numba.get_num_threads()
+    cores = min(threads, os.cpu_count() or 1)
+    fpw = flops_per_wingbeat(model)
+    simd, scalar, cpu = peak_flops(cores)
+    return BenchResult(single_wps=wingbeats / t1, batch_wps=flights * wingbeats / tb,
+                       batch_flights=flights, threads=threads,
+                       reference_wps=reference_wingbeats / tr, steps_per_wingbeat=n,
+                       span_stations=model.numerics.span_stations, flops_per_wingbeat=fpw,
+                       limit_wps=simd / fpw, limit_scalar_wps=scalar / fpw, cpu=cpu)
