@@ -111,3 +111,33 @@ def test_hover_csv_columns_and_json(capsys, tmp_path):
 def test_hover_bad_arguments(capsys, args, needle):
     code, _, err = run(capsys, *args)
     assert code == 2 and needle in err and err.count("\n") == 1
+
+
+def test_bench_json_contract(capsys):
+    code, out, _ = run(capsys, "bench", "--flights", "2", "--wingbeats", "3", "--seconds", "0.01",
+                       "--json")
+    assert code == 0
+    obj = json.loads(out)
+    assert set(obj) >= {"single", "batch", "reference", "steps_per_wingbeat", "span_stations",
+                        "limit_wingbeats_per_s"}
+    assert obj["batch"]["flights"] == 2 and obj["batch"]["threads"] >= 1
+    for k in ("single", "batch", "reference"):
+        assert obj[k]["wingbeats_per_s"] > 0
+    # the compiled kernel is far faster than the plain numpy path, even in a tiny run
+    assert obj["single"]["wingbeats_per_s"] > 20 * obj["reference"]["wingbeats_per_s"]
+
+
+def test_montecarlo_json_and_files(capsys, tmp_path):
+    code, out, _ = run(capsys, "montecarlo", "--n", "6", "--wingbeats", "20", "--chunk", "4",
+                       "--seed", "2", "--out", str(tmp_path), "--json")
+    assert code == 0
+    obj = json.loads(out)
+    assert obj["n"] == 6 and obj["seed"] == 2 and 0 <= obj["success_rate"] <= 1
+    assert isinstance(obj["failures"], list)
+    assert (tmp_path / "flights.csv").read_text().splitlines()[0].startswith("flight,x0_mm")
+    assert (tmp_path / "basin.png").stat().st_size > 0
+    code, _, err = run(capsys, "montecarlo", "--n", "6", "--wingbeats", "20", "--chunk", "4",
+                       "--seed", "2", "--out", str(tmp_path))
+    assert code == 2 and "--resume" in err
+    code, _, err = run(capsys, "montecarlo", "--n", "0", "--out", str(tmp_path / "x"))
+    assert code == 2 and "--n" in err and not (tmp_path / "x").exists()

@@ -260,6 +260,21 @@ def montecarlo(preset: PresetOpt = "mfi",
                          f"wrote {res['table']} and {res['figure']}"])
 
 
+@app.command()
+def results(preset: PresetOpt = "mfi",
+            out: Annotated[Path, typer.Option(help="Output directory.")] = Path(
+                "mfi-out/results"),
+            wingbeats: Annotated[int, typer.Option(help="Wingbeats per flight.")] = 200,
+            as_json: JsonOpt = False) -> None:
+    """The paper's scenario under every controller: figures and a comparison table."""
+    from mfi.experiments.results import compare_controllers
+
+    if wingbeats < 1:
+        raise MfiInputError(f"--wingbeats must be at least 1, got {wingbeats}")
+    res = compare_controllers(_model(preset), out, wingbeats)
+    _emit(res, as_json, [Path(res["table"]).read_text(), f"wrote {out}"])
+
+
 @app.callback()
 def _root() -> None:
     """mfi: flight simulation and hover control of micromechanical flying insects."""
