@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -60,14 +61,6 @@ def _one_flight(x0, P, span, n, K, xs, us, lo, hi, X, U):
 @njit(cache=True, parallel=True)
 def _lqr_batch(X0, P, span, n, K, xs, us, lo, hi, X, U, nbeats, status):
     for b in prange(X0.shape[0]):
-        nb, st = _one_flight(X0[b], P[b], span, n, K, xs, us, lo, hi, X[b], U[b])
-        nbeats[b] = nb
-        status[b] = st
-
-
-@njit(cache=True)
-def _lqr_serial(X0, P, span, n, K, xs, us, lo, hi, X, U, nbeats, status):
-    for b in range(X0.shape[0]):
         nb, st = _one_flight(X0[b], P[b], span, n, K, xs, us, lo, hi, X[b], U[b])
         nbeats[b] = nb
         status[b] = st
@@ -132,10 +125,15 @@ def simulate_batch_lqr(model: Model, controller: LQRController, X0: np.ndarray,
     U = np.zeros((B, n_wingbeats, 4))
     nb = np.zeros(B, dtype=np.int64)
     st = np.zeros(B, dtype=np.int64)
-    kernel = _lqr_batch if parallel else _lqr_serial
     c = controller
-    kernel(X0, P, model.span, model.numerics.steps_per_wingbeat, np.ascontiguousarray(c.K),
-           c.trim_state, c.trim_params, c.lo, c.hi, X, U, nb, st)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(threads if parallel else 1)
+    try:
+        _lqr_batch(X0, P, model.span, model.numerics.steps_per_wingbeat,
+                   np.ascontiguousarray(c.K), c.trim_state, c.trim_params, c.lo, c.hi, X, U, nb,
+                   st)
+    finally:
+        numba.set_num_threads(threads)
     for b in range(B):  # a flight cut short keeps its last good state, not the bad one
         X[b, nb[b] + 1:] = X[b, nb[b]]
     return ClosedLoopBatch(states=X, params=U, wingbeats=nb,

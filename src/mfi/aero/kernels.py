@@ -77,10 +77,10 @@ def wing_wrench(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out):
         h0, h1, h2 = P[7], s * P[8], P[9]
         # added-mass normal acceleration: vdot_n = s (r (phi'' cos th - phi' th' sin th) + c/4 th'')
         am_a = ddphi * ct - dphi * dth * st
-        # per-term accumulators (force, torque) of this wing: tr, rot, am
-        tf0 = tf1 = tf2 = tt0 = tt1 = tt2 = 0.0
-        rf0 = rf1 = rf2 = rt0 = rt1 = rt2 = 0.0
-        af0 = af1 = af2 = at0 = at1 = at2 = 0.0
+        # per-term wrench accumulators (f_b, tau_b) of this wing, kept in registers
+        tr = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        ro = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        am = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         for j in range(M):
             r, c, dr = span[0, j], span[1, j], span[2, j]
             x_0, x_1, x_2 = h0 + r * es0, h1 + r * es1, h2
@@ -101,50 +101,26 @@ def wing_wrench(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out):
                 q = 0.5 * rho * U * c * dr * on_tr  # times U^2 / U: u_perp is not normalised
                 sl = -_sign(un) * _sign(uc) * cl
                 el0, el1, el2 = cross(es0, es1, es2, up0, up1, up2)
-                F0 = q * (sl * el0 - cd * up0)
-                F1 = q * (sl * el1 - cd * up1)
-                F2 = q * (sl * el2 - cd * up2)
-                T0, T1, T2 = cross(x_0, x_1, x_2, F0, F1, F2)
-                tf0 += F0
-                tf1 += F1
-                tf2 += F2
-                tt0 += T0
-                tt1 += T1
-                tt2 += T2
+                tr = _add(tr, x_0, x_1, x_2, q * (sl * el0 - cd * up0),
+                          q * (sl * el1 - cd * up1), q * (sl * el2 - cd * up2))
                 # rotational force along n_F = -sign(u_n) n, pitch-up rate th' (de_LE/dth . n_F)
                 sn = -_sign(un)
                 k = c_rot * rho * c * c * U * dth * (dle_n * sn) * dr * sn * on_rot
-                F0, F1, F2 = k * n0, k * n1, k * n2
-                T0, T1, T2 = cross(x_0, x_1, x_2, F0, F1, F2)
-                rf0 += F0
-                rf1 += F1
-                rf2 += F2
-                rt0 += T0
-                rt1 += T1
-                rt2 += T2
+                ro = _add(ro, x_0, x_1, x_2, k * n0, k * n1, k * n2)
             vdn = s * (r * am_a + 0.25 * c * ddth)
             k = -rho * 0.25 * math.pi * c * c * vdn * dr * on_am
-            F0, F1, F2 = k * n0, k * n1, k * n2
-            T0, T1, T2 = cross(x_0, x_1, x_2, F0, F1, F2)
-            af0 += F0
-            af1 += F1
-            af2 += F2
-            at0 += T0
-            at1 += T1
-            at2 += T2
-        _store(out, wing, 0, tf0, tf1, tf2, tt0, tt1, tt2)
-        _store(out, wing, 1, rf0, rf1, rf2, rt0, rt1, rt2)
-        _store(out, wing, 2, af0, af1, af2, at0, at1, at2)
+            am = _add(am, x_0, x_1, x_2, k * n0, k * n1, k * n2)
+        for i in range(6):
+            out[wing, 0, i] = tr[i]
+            out[wing, 1, i] = ro[i]
+            out[wing, 2, i] = am[i]
 
 
-@njit(cache=True)
-def _store(out, wing, term, f0, f1, f2, t0, t1, t2):
-    out[wing, term, 0] = f0
-    out[wing, term, 1] = f1
-    out[wing, term, 2] = f2
-    out[wing, term, 3] = t0
-    out[wing, term, 4] = t1
-    out[wing, term, 5] = t2
+@njit(cache=True, inline="always")
+def _add(acc, x0, x1, x2, f0, f1, f2):
+    """``acc + (f, x x f)`` for a 6-tuple wrench accumulator."""
+    t0, t1, t2 = cross(x0, x1, x2, f0, f1, f2)
+    return (acc[0] + f0, acc[1] + f1, acc[2] + f2, acc[3] + t0, acc[4] + t1, acc[5] + t2)
 
 
 @njit(cache=True)
