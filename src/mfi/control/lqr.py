@@ -43,6 +43,7 @@ class LQRWeights:
     yaw_rad: float = 0.15
     rate_radps: float = 5.0
     integral_position: float = 1.0
+    integral_altitude: float = 0.3
     integral_yaw: float = 3.0
     alpha: float = 0.45
     gamma: float = 0.6
@@ -149,7 +150,8 @@ def design_lqr(lin: Linearization, f0_hz: float, rho: float,
     Aa = np.block([[A, np.zeros((n, N_INT))], [C, np.eye(N_INT)]])
     Ba = np.vstack([B, np.zeros((N_INT, m))])
     q = np.r_[[w.position_m] * 3, [w.velocity_mps] * 3, [w.tilt_rad] * 2, w.yaw_rad,
-              [w.rate_radps] * 3, [w.integral_position] * 3, w.integral_yaw]
+              [w.rate_radps] * 3, [w.integral_position] * 2, w.integral_altitude,
+              w.integral_yaw]
     f_trim = lin.trim.params[3]
     r = np.r_[w.alpha, w.alpha, w.gamma, w.frequency_fraction * f_trim]
     Q, R = np.diag(1.0 / q ** 2), np.diag(1.0 / r ** 2)
