@@ -39,6 +39,11 @@ def forces_figure(res):
         ax.set_title(labels[i])
         ax.set_ylabel(unit)
         ax.grid(alpha=0.3)
+        # components that vanish by symmetry show rounding noise: keep a physical scale
+        lo, hi = ax.get_ylim()
+        floor = 0.1 if i < 3 else 1.0
+        if hi - lo < 2 * floor:
+            ax.set_ylim(-floor, floor)
     for ax in axes[1]:
         ax.set_xlabel("time [ms]")
     axes[0, 0].legend(fontsize=8)

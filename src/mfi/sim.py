@@ -13,7 +13,6 @@ stops there with a status; its record holds only the wingbeats before, never NaN
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -187,9 +186,6 @@ def _check_params(params) -> np.ndarray:
         raise MfiInputError(f"wing parameters must be 4 finite numbers (alpha_r, alpha_l, gamma, "
                             f"f > 0), got {params!r}")
     return u
-
-
-Controller = Callable[[int, np.ndarray], np.ndarray]
 
 
 def simulate(model: Model, x0: np.ndarray, schedule: np.ndarray | None = None, *,
