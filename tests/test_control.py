@@ -118,3 +118,18 @@ def test_diverging_flight_ends_with_status_and_no_nans(anti):
     assert rec.status.startswith("diverged")
     assert rec.wingbeats < 400
     assert np.all(np.isfinite(rec.states)) and len(rec.states) == rec.wingbeats + 1
+
+
+def test_lqr_clips_horizontal_velocity_error(anti, lin):
+    ctl = design_lqr(lin, lift_fit(anti).f0_hz, 0.1)
+    clip = ctl.weights.velocity_clip_mps
+    assert np.isfinite(clip)
+    c = ctl.init()
+    x = ctl.trim_state.copy()
+    x[3] += 5 * clip
+    u_far, _ = ctl.update(x, c)
+    x[3] = ctl.trim_state[3] + clip
+    u_edge, _ = ctl.update(x, c)
+    np.testing.assert_array_equal(u_far, u_edge)
+    x[3] = ctl.trim_state[3] + 0.5 * clip
+    assert not np.array_equal(ctl.update(x, c)[0], u_edge)  # inside the clip the gain acts

@@ -30,7 +30,7 @@ __all__ = ["ClosedLoopBatch", "simulate_batch_lqr", "perturbed_packed"]
 
 
 @njit(cache=True)
-def _one_flight(x0, P, span, n, K, xs, us, lo, hi, X, U):
+def _one_flight(x0, P, span, n, K, xs, us, lo, hi, clip, X, U):
     """Fly one flight; fills ``X`` (N + 1, 13), ``U`` (N, 4); returns (wingbeats, status)."""
     N = U.shape[0]
     scratch = np.empty((2, 3, 6))
@@ -48,7 +48,7 @@ def _one_flight(x0, P, span, n, K, xs, us, lo, hi, X, U):
     if code != 0:
         return 0, code
     for j in range(N):
-        lqr_update(X[j], c, K, xs, us, lo, hi, U[j], c_next, e)
+        lqr_update(X[j], c, K, xs, us, lo, hi, clip, U[j], c_next, e)
         for i in range(N_INT):
             c[i] = c_next[i]
         wingbeat_kernel(X[j], U[j], P, span, n, X[j + 1], w, empty_x, empty_w, scratch, k, xt)
@@ -59,9 +59,9 @@ def _one_flight(x0, P, span, n, K, xs, us, lo, hi, X, U):
 
 
 @njit(cache=True, parallel=True)
-def _lqr_batch(X0, P, span, n, K, xs, us, lo, hi, X, U, nbeats, status):
+def _lqr_batch(X0, P, span, n, K, xs, us, lo, hi, clip, X, U, nbeats, status):
     for b in prange(X0.shape[0]):
-        nb, st = _one_flight(X0[b], P[b], span, n, K, xs, us, lo, hi, X[b], U[b])
+        nb, st = _one_flight(X0[b], P[b], span, n, K, xs, us, lo, hi, clip, X[b], U[b])
         nbeats[b] = nb
         status[b] = st
 
@@ -130,8 +130,8 @@ def simulate_batch_lqr(model: Model, controller: LQRController, X0: np.ndarray,
     numba.set_num_threads(threads if parallel else 1)
     try:
         _lqr_batch(X0, P, model.span, model.numerics.steps_per_wingbeat,
-                   np.ascontiguousarray(c.K), c.trim_state, c.trim_params, c.lo, c.hi, X, U, nb,
-                   st)
+                   np.ascontiguousarray(c.K), c.trim_state, c.trim_params, c.lo, c.hi, c.clip, X,
+                   U, nb, st)
     finally:
         numba.set_num_threads(threads)
     for b in range(B):  # a flight cut short keeps its last good state, not the bad one

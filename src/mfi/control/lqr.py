@@ -5,7 +5,8 @@ orbit (:mod:`mfi.control.trim`), augmented with integrators of the heading-frame
 and of the yaw error, ``z_{k+1} = z_k + C e_k``; weights by Bryson's rule; gain from the discrete
 algebraic Riccati equation (``scipy.linalg.solve_discrete_are``).
 
-Law (``lqr_update``, compiled): ``u = sat(u* - K [e; z])`` with the parameter box
+Law (``lqr_update``, compiled): ``u = sat(u* - K [clip(e); z])``, the horizontal velocity error
+clipped to 0.2 m/s, with the parameter box
 ``[-1, 1]^3 x f0 [1 - rho, 1 + rho]``, the alphas clipped with pitch before yaw
 (:func:`saturate`); the integrators only integrate while no input saturates
 (conditional integration against wind-up).  Errors are taken in the heading frame, so a large
@@ -48,6 +49,10 @@ class LQRWeights:
     alpha: float = 0.45
     gamma: float = 0.6
     frequency_fraction: float = 0.05
+    #: horizontal errors beyond these are clipped before the gain [m, m/s]: a fast horizontal
+    #: approach otherwise drives the weak pitch axis into a saturated limit cycle
+    position_clip_m: float = np.inf
+    velocity_clip_mps: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -58,6 +63,7 @@ class LQRController:
     ----------
     K : (4, 16) gain.  trim_state : (13,).  trim_params : (4,).
     lo, hi : (4,) parameter limits.  poles : closed-loop eigenvalues of the design model.
+    clip : (12,) limits on the error coordinates fed to the gain (position, velocity).
     """
 
     K: np.ndarray
@@ -66,6 +72,7 @@ class LQRController:
     lo: np.ndarray
     hi: np.ndarray
     poles: np.ndarray
+    clip: np.ndarray
     name: str = "lqr"
     roll_parameterization: str = "antisymmetric"
     weights: LQRWeights = field(default_factory=LQRWeights)
@@ -77,7 +84,7 @@ class LQRController:
         u = np.empty(4)
         c_next = np.empty(N_INT)
         lqr_update(np.asarray(x, dtype=float), c, self.K, self.trim_state, self.trim_params,
-                   self.lo, self.hi, u, c_next, np.empty(ERROR_SIZE))
+                   self.lo, self.hi, self.clip, u, c_next, np.empty(ERROR_SIZE))
         return u, c_next
 
 
@@ -113,9 +120,14 @@ def saturate(u, lo, hi):
 
 
 @njit(cache=True)
-def lqr_update(x, c, K, xs, us, lo, hi, u, c_next, e):
-    """``u = sat(u* - K [e(x); c])``; ``c_next`` the integrators after this wingbeat."""
+def lqr_update(x, c, K, xs, us, lo, hi, clip, u, c_next, e):
+    """``u = sat(u* - K [clip(e(x)); c])``; ``c_next`` the integrators after this wingbeat."""
     state_error(x, xs, e)
+    for j in range(ERROR_SIZE):
+        if e[j] > clip[j]:
+            e[j] = clip[j]
+        elif e[j] < -clip[j]:
+            e[j] = -clip[j]
     for i in range(4):
         acc = us[i]
         for j in range(ERROR_SIZE):
@@ -160,6 +172,9 @@ def design_lqr(lin: Linearization, f0_hz: float, rho: float,
     poles = np.linalg.eigvals(Aa - Ba @ K)
     lo = np.r_[-1.0, -1.0, -1.0, f0_hz * (1 - rho)]
     hi = np.r_[1.0, 1.0, 1.0, f0_hz * (1 + rho)]
+    clip = np.full(n, np.inf)
+    clip[0:2] = w.position_clip_m  # horizontal only: altitude has its own actuator, f
+    clip[3:5] = w.velocity_clip_mps
     return LQRController(K=K, trim_state=lin.trim.state.copy(), trim_params=lin.trim.params.copy(),
-                         lo=lo, hi=hi, poles=poles, roll_parameterization=roll_parameterization,
-                         weights=w)
+                         lo=lo, hi=hi, poles=poles, clip=clip,
+                         roll_parameterization=roll_parameterization, weights=w)
