@@ -133,3 +133,16 @@ def test_lqr_clips_horizontal_velocity_error(anti, lin):
     np.testing.assert_array_equal(u_far, u_edge)
     x[3] = ctl.trim_state[3] + 0.5 * clip
     assert not np.array_equal(ctl.update(x, c)[0], u_edge)  # inside the clip the gain acts
+
+
+def test_controller_giving_nan_stops_the_flight_with_a_status(anti):
+    class Broken:
+        def init(self):
+            return 0
+
+        def update(self, x, c):
+            return np.array([0.0, 0.0, np.nan if c == 3 else 0.0, 129.3]), c + 1
+
+    rec = simulate(anti, hover_state(), controller=Broken(), n_wingbeats=10)
+    assert rec.status.startswith("stopped: the controller gave invalid parameters")
+    assert rec.wingbeats == 3 and np.all(np.isfinite(rec.states))

@@ -221,6 +221,8 @@ def simulate(model: Model, x0: np.ndarray, schedule: np.ndarray | None = None, *
         schedule = np.asarray(schedule, dtype=float)
         if schedule.ndim != 2 or schedule.shape[1] != 4:
             raise MfiInputError("schedule must have shape (N, 4): alpha_r, alpha_l, gamma, f")
+        for row in schedule:
+            _check_params(row)
         n_wingbeats = schedule.shape[0]
     if n_wingbeats is None or n_wingbeats < 0:
         raise MfiInputError("n_wingbeats must be a non-negative integer")
@@ -242,10 +244,13 @@ def simulate(model: Model, x0: np.ndarray, schedule: np.ndarray | None = None, *
             if controller is not None:
                 u, c = controller.update(X[j], c)
                 U[j] = u
+                if not (np.all(np.isfinite(U[j])) and U[j, 3] > 0):
+                    status = f"stopped: the controller gave invalid parameters {U[j].tolist()}"
+                    break
             else:
                 U[j] = schedule[j]
-            u = _check_params(U[j])
-            wingbeat_kernel(X[j], u, P, span, n, X[j + 1], W[j], Xf[j], Wf[j], scratch, kw, xt)
+            wingbeat_kernel(X[j], U[j], P, span, n, X[j + 1], W[j], Xf[j], Wf[j], scratch, kw,
+                            xt)
             status = envelope_status(X[j + 1])
             if status != "ok":
                 break
