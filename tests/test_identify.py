@@ -86,3 +86,21 @@ def test_cache_hit_and_invalidation_when_preset_changes(model, tmp_path, monkeyp
     assert c.f0_hz == pytest.approx(a.f0_hz * np.sqrt(1.2), rel=1e-9)
     d = identified_model(model, n_random=10, recompute=True)
     assert d.f0_hz == a.f0_hz
+
+
+def test_mean_wrench_accurate_to_0_1_percent_with_body_motion(model):
+    p = [0.4, -0.7, 0.5, 131.0]
+    vb, wb = [0.3, -0.2, 0.1], [4.0, -6.0, 3.0]
+    coarse = mean_wrench(model, p, vb, wb)
+    fine = mean_wrench(model, p, vb, wb, n_time=16384)
+    assert np.abs(coarse - fine).max() < 1e-3 * np.abs(fine).max()
+    # body motion matters: the moving insect feels a different mean wrench than at rest
+    assert np.abs(mean_wrench(model, p) - fine).max() > 1e-2 * np.abs(fine).max()
+
+
+def test_inverse_params_compose_the_three_maps(ident):
+    _, idm = ident
+    inv = idm.inverse()
+    p = inv.params(1e-8, 2e-8, -3e-7, 0.4)
+    assert p[0] == inv.alphas(2e-8, -3e-7)[0] and p[1] == inv.alphas(2e-8, -3e-7)[1]
+    assert p[2] == inv.gamma(1e-8) and p[3] == inv.frequency(0.4)
