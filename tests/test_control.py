@@ -76,7 +76,7 @@ def test_trim_orbit_is_a_fixed_point_of_the_wingbeat_map(anti, lin):
     # the orbit is not the rest state: the body rocks within each wingbeat
     assert abs(tr.state[3]) > 1e-3 and abs(tr.state[11]) > 1.0
     assert abs(tr.params[3] / lift_fit(anti).f0_hz - 1) < 0.01
-    # and 20 wingbeats later it is still there (to the growth of an unstable orbit)
+    # and 5 wingbeats later it is still there (to the growth of an unstable orbit)
     rec = simulate(anti, tr.state, np.tile(tr.params, (5, 1)))
     np.testing.assert_allclose(rec.states[-1], tr.state, atol=1e-7)
 

@@ -97,6 +97,21 @@ def test_resume_after_interruption_loses_and_repeats_no_flight(tmp_path, monkeyp
     assert flights == list(range(SPEC["n"]))
 
 
+def test_resume_refuses_an_edited_preset_file(tmp_path):
+    from pathlib import Path
+
+    from mfi.errors import MfiInputError
+
+    ref = Path(__file__).resolve().parents[1] / "src" / "mfi" / "presets" / "mfi.toml"
+    preset = tmp_path / "p.toml"
+    preset.write_text(ref.read_text())
+    spec = MonteCarloSpec(**{**SPEC, "n": 2, "wingbeats": 3}, preset=str(preset), chunk=1)
+    run_montecarlo(spec, tmp_path / "r")
+    preset.write_text(ref.read_text().replace("value = 1.0e-4", "value = 1.1e-4"))
+    with pytest.raises(MfiInputError, match="model_key"):
+        run_montecarlo(spec, tmp_path / "r", resume=True)
+
+
 def test_dask_backend_matches_local(tmp_path):
     distributed = pytest.importorskip("distributed")
     spec = MonteCarloSpec(**SPEC, chunk=4)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import asdict
 from pathlib import Path
 from typing import Annotated
 
@@ -161,14 +162,7 @@ def hover(preset: PresetOpt = "mfi",
     obj = {"controller": res.controller, "preset": model.preset.name,
            "preset_parameters": model.preset.summary(),
            "roll_parameterization": res.roll_parameterization, "wingbeats": wingbeats,
-           "f0_hz": f0, "recovered_at_wingbeat": m.recovered_at_wingbeat,
-           "recovered_at_s": m.recovered_at_s,
-           "final_position_error_mm": m.final_position_error_mm,
-           "final_attitude_error_deg": m.final_attitude_error_deg,
-           "chatter_position_mm": m.chatter_position_mm,
-           "chatter_attitude_deg": m.chatter_attitude_deg,
-           "saturated_fraction": m.saturated_fraction,
-           "status": res.record.status, **files}
+           "f0_hz": f0, **asdict(m), "status": res.record.status, **files}
     k = m.recovered_at_wingbeat
     _emit(obj, as_json, [
         f"controller {res.controller} on {res.roll_parameterization} kinematics, f0 = "

@@ -143,7 +143,7 @@ def hover_figure(res):
         axes[1].plot(t_ms, eul[:, i], label=lab)
     axes[1].set_ylabel("attitude [deg]")
     if rec.wingbeats:
-        tk = np.append(t_ms[:-1], t_ms[-1])
+        tk = t_ms  # wingbeat boundaries; the last value closes the last step
         for i, lab in enumerate((r"$\alpha_r$", r"$\alpha_l$", r"$\gamma$")):
             axes[2].step(tk, np.append(rec.params[:, i], rec.params[-1, i]), where="post",
                          label=lab)

@@ -56,7 +56,7 @@ def state_error(x, xs, e):
     k = 2.0 * math.atan2(vn, d0) / vn if vn > 1e-12 else 2.0
     e[6] = k * d1
     e[7] = k * d2
-    e[8] = math.atan2(math.sin(yaw), math.cos(yaw))
+    e[8] = yaw  # atan2 already gives (-pi, pi]
     for i in range(3):
         e[9 + i] = x[10 + i] - xs[10 + i]
 

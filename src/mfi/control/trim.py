@@ -59,13 +59,12 @@ def _unpack(z):
 
 def _residual(model: Model, x: np.ndarray, u: np.ndarray) -> np.ndarray:
     x1, _ = wingbeat(model, x, u)
-    e = np.empty(ERROR_SIZE)
-    state_error(x1, x, e)
-    e[0:3] = x1[0:3] - x[0:3]
+    e = _err(x1, x)
+    e[0:3] = x1[0:3] - x[0:3]  # the orbit must come back to its position, not to the origin
     return e
 
 
-def find_trim(model: Model, tol: float = 1e-12) -> Trim:
+def find_trim(model: Model) -> Trim:
     """Solve for the periodic hover orbit of ``model``.
 
     Raises

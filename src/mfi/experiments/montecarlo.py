@@ -8,7 +8,8 @@ scaled by ``1 + U(-e, e)`` with ``e`` the error in percent.  The controller is a
 the nominal model.  So a flight's result depends only on ``(seed, i)`` and the spec, never on
 chunking, thread count or which machine ran it.
 
-A run directory holds ``run.json`` (the spec), ``chunks/chunk-NNNNN.csv`` (each written atomically
+A run directory holds ``run.json`` (the spec, the hash of the preset's values and the code version),
+``chunks/chunk-NNNNN.csv`` (each written atomically
 when its flights finish) and, at the end, ``flights.csv``, ``basin.png`` and ``summary.json``.  An
 interrupted run keeps its finished chunks; ``resume=True`` runs only the missing ones.
 """
@@ -81,13 +82,18 @@ def draw_flight(spec: MonteCarloSpec, i: int) -> tuple[np.ndarray, float, np.nda
     return hover_state(pos, att), float(mass), inertia
 
 
-@lru_cache(maxsize=4)
 def _setup(controller: str, preset: str):
-    """Nominal model and controller (cached per process: Dask workers build them once)."""
+    """Nominal model and controller, built once per process and preset contents."""
+    return _build(controller, default_model(preset))
+
+
+@lru_cache(maxsize=4)
+def _build(controller: str, model):
+    # keyed by the model's values (frozen dataclass), so an edited preset file is never stale
     from mfi.control.registry import build_controller
 
-    ctl, model, f0 = build_controller(controller, default_model(preset))
-    return ctl, model
+    ctl, fly_model, _ = build_controller(controller, model)
+    return ctl, fly_model
 
 
 def run_chunk(spec_json: str, c: int) -> list[list]:
@@ -140,9 +146,13 @@ def _read_rows(path: Path) -> list[dict]:
 
 def _prepare(spec: MonteCarloSpec, out: Path, resume: bool) -> list[int]:
     """Write or check ``run.json``; return the chunks still to run."""
+    from mfi.cache import code_version
+
+    # the preset's values and the code, not just its name or path: an edited preset file or a
+    # changed kernel must not be mixed into a resumed run
+    mine = asdict(spec) | {"model_key": default_model(spec.preset).key(), "code": code_version()}
     ensure_dir(out / "chunks")
     manifest = out / "run.json"
-    mine = asdict(spec)
     if manifest.is_file():
         theirs = json.loads(manifest.read_text())
         if not resume:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from pathlib import Path
 
 from mfi.control.registry import CONTROLLERS, build_controller
@@ -26,20 +27,12 @@ def compare_controllers(model: Model, out_dir: str | Path, wingbeats: int = 200)
         met = res.metrics
         k = met.recovered_at_wingbeat
         rows.append({"controller": name, "roll_parameterization": res.roll_parameterization,
-                     "recovered_at_wingbeat": k, "recovered_at_s": met.recovered_at_s,
-                     "final_position_error_mm": met.final_position_error_mm,
-                     "final_attitude_error_deg": met.final_attitude_error_deg,
-                     "chatter_position_mm": met.chatter_position_mm,
-                     "chatter_attitude_deg": met.chatter_attitude_deg,
-                     "saturated_fraction": met.saturated_fraction,
-                     "status": res.record.status, **files})
-        table.append(
-            f"| `{name}` | {res.roll_parameterization} | {k if k is not None else 'not'} | "
-            f"{met.recovered_at_s * 1e3:.0f} | " if k is not None else
-            f"| `{name}` | {res.roll_parameterization} | not recovered | – | ")
-        table[-1] += (f"{met.final_position_error_mm:.2f}, {met.final_attitude_error_deg:.2f} | "
-                      f"{met.chatter_position_mm:.2f}, {met.chatter_attitude_deg:.2f} | "
-                      f"{met.saturated_fraction * 100:.1f} % | {res.record.status} |")
+                     **asdict(met), "status": res.record.status, **files})
+        when = ("not recovered | –" if k is None else f"{k} | {met.recovered_at_s * 1e3:.0f}")
+        table.append(f"| `{name}` | {res.roll_parameterization} | {when} | "
+                     f"{met.final_position_error_mm:.2f}, {met.final_attitude_error_deg:.2f} | "
+                     f"{met.chatter_position_mm:.2f}, {met.chatter_attitude_deg:.2f} | "
+                     f"{met.saturated_fraction * 100:.1f} % | {res.record.status} |")
     write_text_atomic(d / "table.md", "\n".join(table) + "\n")
     write_json_atomic(d / "results.json", {"preset": model.preset.name, "controllers": rows})
     return {"table": str(d / "table.md"), "controllers": rows}
