@@ -270,8 +270,10 @@ def test_registry_builds_both_estimators_for_the_suites(model):
     """ESTIMATORS names ekf and complementary; each builds for the mocap suite with the LQR,
     and flying the hover orbit on exact, immediate motion capture and gyro the EKF (with the
     per-wingbeat deviation from the model of record) holds the boundary state, from the third
-    wingbeat on (it starts from v = 0), to 0.1 um, 10 um/s, 10 urad and 1e-4 rad/s: the limit
-    there is the averaged model's 8 steps per wingbeat in the deviation table, not the filter."""
+    wingbeat on (it starts from v = 0), to 0.1 um, 10 um/s and 10 urad, and from the eighth
+    to 1e-4 rad/s (the rate and the gyro bias, which the exact gyro measures only as their sum,
+    take about five wingbeats to separate under the filter's process noise): the limit there
+    is the averaged model's 8 steps per wingbeat in the deviation table, not the filter."""
     from mfi.control.registry import build_controller
     from mfi.sensing.estimators import ESTIMATORS
     from mfi.sim import simulate
@@ -288,7 +290,7 @@ def test_registry_builds_both_estimators_for_the_suites(model):
     X, Xh = rec.states[:len(rec.estimates)], rec.estimates
     p, v, a, w = errors(X, Xh)
     assert p[3:].max() < 1e-7 and v[3:].max() < 1e-5 and a[3:].max() < 1e-5
-    assert w[3:].max() < 1e-4
+    assert w[8:].max() < 1e-4
 
 
 @pytest.mark.parametrize("bad", ["accel-only"])

@@ -203,6 +203,21 @@ EstimatorOpt = Annotated[str | None, typer.Option(
     metavar="NAME")]
 
 
+ControllerOpt = Annotated[str | None, typer.Option(
+    help="Controller: lqr (the default), lqr-velocity (no horizontal position feedback: the "
+         "default for a suite without absolute position, such as onboard), paper, "
+         "paper-monotone, paper-stroke, paper-tuned, large-basin.")]
+
+
+def _controller(controller: str | None, suite) -> str:
+    """``--controller``, or the default for the suite when none is named."""
+    from mfi.control.registry import default_controller
+
+    if controller is not None:
+        return controller
+    return default_controller(None if suite.ideal else suite.sensors)
+
+
 def _suite(sensors: str, estimator: str | None):
     """The suite of ``--sensors``, checked with ``--estimator`` before anything runs."""
     from mfi.sensing.estimators import ESTIMATORS

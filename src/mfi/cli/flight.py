@@ -10,6 +10,7 @@ from typing import Annotated
 import typer
 
 from mfi.cli.common import (
+    ControllerOpt,
     DistOpt,
     DropOpt,
     EstimatorOpt,
@@ -25,6 +26,7 @@ from mfi.cli.common import (
     WindOpt,
     _check_attitude,
     _check_format,
+    _controller,
     _disturbance,
     _emit,
     _model,
@@ -41,9 +43,7 @@ from mfi.errors import MfiInputError
 
 @app.command()
 def hover(preset: PresetOpt = "mfi",
-          controller: Annotated[str, typer.Option(help="Controller: lqr (default), paper, "
-                                                  "paper-monotone, paper-stroke, "
-                                                  "paper-tuned, large-basin.")] = "lqr",
+          controller: ControllerOpt = None,
           wingbeats: Annotated[int, typer.Option(help="Wingbeats to fly.")] = 200,
           position_mm: Annotated[str, typer.Option("--position-mm", help="Initial position "
                                                    "X,Y,Z [mm].")] = "15,40,-20",
@@ -76,6 +76,7 @@ def hover(preset: PresetOpt = "mfi",
         _check_video(("gif", "mp4"))
     dist = _disturbance(seed, wind_mps, gust, turbulence, raindrop, rain, disturbance)
     suite = _suite(sensors, estimator)
+    controller = _controller(controller, suite)
     model = _model(preset)
     with _Progress("identifying torque maps", enabled=sys.stderr.isatty()) as bar:
         ctl, fly_model, f0 = build_controller(controller, model, progress=bar,
@@ -269,9 +270,7 @@ def montecarlo(preset: PresetOpt = "mfi",
                    "--inertia-error-pct", help="Each principal inertia off by up to +-this "
                    "percent.")] = 0.0,
                wingbeats: Annotated[int, typer.Option(help="Wingbeats per flight.")] = 200,
-               controller: Annotated[str, typer.Option(help="Controller: lqr (default), paper, "
-                                                     "paper-monotone, paper-stroke, "
-                                                     "paper-tuned, large-basin.")] = "lqr",
+               controller: ControllerOpt = None,
                kinematics: KinOpt = None,
                wind_mps: WindOpt = None, gust: GustOpt = None, turbulence: TurbOpt = None,
                raindrop: DropOpt = None, rain: RainOpt = None, disturbance: DistOpt = None,
@@ -289,12 +288,13 @@ def montecarlo(preset: PresetOpt = "mfi",
     from mfi.control.registry import CONTROLLERS
     from mfi.experiments.montecarlo import MonteCarloSpec, run_montecarlo
 
-    if controller not in CONTROLLERS:
+    if controller is not None and controller not in CONTROLLERS:
         raise MfiInputError(f"unknown controller {controller!r}; use one of {list(CONTROLLERS)}")
     _seed(seed)
     _check_format(fmt)
     dist = _disturbance(seed, wind_mps, gust, turbulence, raindrop, rain, disturbance)
     suite = _suite(sensors, estimator)
+    controller = _controller(controller, suite)
     _model(preset)  # validate the preset before any output is written
     spec = MonteCarloSpec(sensors=sensors, estimator=estimator or suite.default_estimator(),
                           n=n, seed=seed, max_position_mm=max_position_mm,

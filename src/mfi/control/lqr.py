@@ -11,6 +11,10 @@ clipped to 0.2 m/s, with the parameter box
 (:func:`saturate`); the integrators only integrate while no input saturates
 (conditional integration against wind-up).  Errors are taken in the heading frame, so a large
 yaw error does not turn position corrections into the wrong direction.
+
+``lqr-velocity`` is the same design without the horizontal position and its integrators
+(``LQRWeights.position_feedback = False``): it holds velocity, attitude and altitude, for
+flights on sensors that measure no absolute horizontal position.
 """
 
 from __future__ import annotations
@@ -69,6 +73,11 @@ class LQRWeights:
     #: approach otherwise drives the weak pitch axis into a saturated limit cycle
     position_clip_m: float = np.inf
     velocity_clip_mps: float = 0.2
+    #: False: no feedback of the horizontal position nor of its integrals (their gain columns
+    #: are zero; the design leaves them out): velocity hold, for flights on sensors that
+    #: measure no absolute horizontal position, where feeding back the dead-reckoned position
+    #: makes the vehicle follow the estimate's jumps (docs/sensing.md)
+    position_feedback: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,7 +206,9 @@ def design_lqr(lin: Linearization, f0_hz: float, rho: float,
 
     The steering parameters are limited by the family ``kinematics``, the frequency to
     ``f0 (1 +- rho)`` about the hover frequency ``f0`` of the lift fit (MODEL.md section 4),
-    the same limits as the paper's controller.
+    the same limits as the paper's controller.  With ``weights.position_feedback`` False the
+    gain has zero columns for the horizontal position and its two integrators, whose four
+    closed-loop eigenvalues stay at 1 (the position is free: velocity hold).
     """
     fam = family(kinematics)
     w = weights or LQRWeights()
@@ -213,9 +224,16 @@ def design_lqr(lin: Linearization, f0_hz: float, rho: float,
               w.integral_yaw]
     f_trim = lin.trim.params[3]
     r = np.r_[np.r_[w.alpha, w.alpha, w.gamma] * fam.half_range, w.frequency_fraction * f_trim]
-    Q, R = np.diag(1.0 / q ** 2), np.diag(1.0 / r ** 2)
-    P = scipy.linalg.solve_discrete_are(Aa, Ba, Q, R)
-    K = np.linalg.solve(R + Ba.T @ P @ Ba, Ba.T @ P @ Aa)
+    # without position feedback the horizontal position and its integrals leave the design:
+    # nothing else depends on them (translation invariance), and unweighted integrators at 1
+    # would make the Riccati equation's stabilising solution fail to exist
+    keep = (np.arange(n + N_INT) if w.position_feedback
+            else np.setdiff1d(np.arange(n + N_INT), [0, 1, n, n + 1]))
+    Ar, Br = Aa[np.ix_(keep, keep)], Ba[keep]
+    Q, R = np.diag(1.0 / q[keep] ** 2), np.diag(1.0 / r ** 2)
+    P = scipy.linalg.solve_discrete_are(Ar, Br, Q, R)
+    K = np.zeros((m, n + N_INT))
+    K[:, keep] = np.linalg.solve(R + Br.T @ P @ Br, Br.T @ P @ Ar)
     poles = np.linalg.eigvals(Aa - Ba @ K)
     lo, hi = fam.limits(f0_hz, rho)
     clip = np.full(n, np.inf)

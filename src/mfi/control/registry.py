@@ -6,6 +6,10 @@
     stroke offset for pitch, differential amplitude for roll).  On ``paper`` the small-gamma
     roll torque has the wrong sign (see ``mfi identify``), so ``antisymmetric`` is the paper
     family it flies best.
+``lqr-velocity``
+    the same LQR without feedback of the horizontal position (velocity hold, attitude and
+    altitude): the default for a sensor suite that measures no absolute horizontal position
+    (``--sensors onboard``), where the position is dead-reckoned (:func:`default_controller`).
 ``paper``
     the paper's decoupled pole-placement design with eq. 10 as printed, on the ``paper``
     parameterisation (:mod:`mfi.control.paper`).
@@ -34,11 +38,14 @@ from mfi.identify import RHO_FREQUENCY
 from mfi.kinematics import family
 from mfi.model import Model
 
-__all__ = ["CONTROLLERS", "DEFAULT_CONTROLLER", "DEFAULT_KINEMATICS", "build_controller",
-           "lqr_weights"]
+__all__ = ["CONTROLLERS", "DEFAULT_CONTROLLER", "DEFAULT_CONTROLLER_NO_POSITION",
+           "DEFAULT_KINEMATICS", "build_controller", "default_controller", "lqr_weights"]
 
-CONTROLLERS = ("lqr", "paper", "paper-monotone", "paper-stroke", "paper-tuned", "large-basin")
+CONTROLLERS = ("lqr", "lqr-velocity", "paper", "paper-monotone", "paper-stroke", "paper-tuned",
+               "large-basin")
 DEFAULT_CONTROLLER = "lqr"
+#: The default where nothing measures the absolute horizontal position.
+DEFAULT_CONTROLLER_NO_POSITION = "lqr-velocity"
 #: The family the LQR flies unless told otherwise: the stroke family, whose pitch authority is
 #: 11 times that of eq. 8 (docs/kinematics.md has the study that chose it).
 DEFAULT_KINEMATICS = "stroke"
@@ -55,6 +62,18 @@ def lqr_weights(kinematics: str):
     return replace(w, velocity_clip_mps=0.35) if kinematics in ("stroke", "fourier") else w
 
 
+def default_controller(sensors) -> str:
+    """The controller flown when none is named: :data:`DEFAULT_CONTROLLER`, or
+    :data:`DEFAULT_CONTROLLER_NO_POSITION` for sensors (a suite's, or None: the true state)
+    that measure no absolute horizontal position (:func:`mfi.sensing.metrics.absolute_position`).
+    """
+    from mfi.sensing.metrics import absolute_position
+
+    if sensors is None or absolute_position(sensors):
+        return DEFAULT_CONTROLLER
+    return DEFAULT_CONTROLLER_NO_POSITION
+
+
 def build_controller(name: str, model: Model, rho: float = RHO_FREQUENCY, progress=None,
                      kinematics: str | None = None):
     """Build controller ``name`` for ``model``; returns ``(controller, model, f0_hz)``.
@@ -65,7 +84,7 @@ def build_controller(name: str, model: Model, rho: float = RHO_FREQUENCY, progre
     """
     if name not in CONTROLLERS:
         raise MfiInputError(f"unknown controller {name!r}; use one of {list(CONTROLLERS)}")
-    if name == "lqr":
+    if name in ("lqr", "lqr-velocity"):
         from mfi.averaging import lift_fit
         from mfi.control.lqr import design_lqr
         from mfi.control.trim import find_trim, linearize
@@ -73,9 +92,11 @@ def build_controller(name: str, model: Model, rho: float = RHO_FREQUENCY, progre
         k = DEFAULT_KINEMATICS if kinematics is None else family(kinematics).name
         m = replace(model, kinematics=k)
         f0 = lift_fit(m).f0_hz
-        ctl = design_lqr(linearize(m, find_trim(m)), f0, rho, weights=lqr_weights(k),
-                         kinematics=k)
-        return ctl, m, f0
+        w = lqr_weights(k)
+        if name == "lqr-velocity":
+            w = replace(w, position_feedback=False)
+        ctl = design_lqr(linearize(m, find_trim(m)), f0, rho, weights=w, kinematics=k)
+        return (ctl if name == "lqr" else replace(ctl, name=name)), m, f0
     if name == "paper-stroke":
         return _paper_stroke(model, rho, kinematics)
     if name == "large-basin":

@@ -72,7 +72,10 @@ class MonteCarloSpec:
     mass_error_pct: float = 0.0
     inertia_error_pct: float = 0.0
     wingbeats: int = 200
-    controller: str = "lqr"
+    #: Controller name (None: :func:`mfi.control.registry.default_controller` of the suite,
+    #: resolved and stored at construction: ``lqr``, or ``lqr-velocity`` without absolute
+    #: position).
+    controller: str | None = None
     preset: str = "mfi"
     chunk: int = 250
     kinematics: str | None = None
@@ -112,10 +115,16 @@ class MonteCarloSpec:
                 raise MfiInputError(f"{flag} must be {bound} {top:g} ({why}), got {v:g}")
         if self.disturbance is not None:
             object.__setattr__(self, "disturbance", self.disturbance_spec().to_json())
-        if self.estimator is None:
+        if self.estimator is None or self.controller is None:
+            from mfi.control.registry import default_controller
             from mfi.sensing.suites import get_suite
 
-            object.__setattr__(self, "estimator", get_suite(self.sensors).default_estimator())
+            suite = get_suite(self.sensors)
+            if self.estimator is None:
+                object.__setattr__(self, "estimator", suite.default_estimator())
+            if self.controller is None:
+                object.__setattr__(self, "controller",
+                                   default_controller(None if suite.ideal else suite.sensors))
 
     @property
     def sensed(self) -> bool:

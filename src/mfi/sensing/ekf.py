@@ -179,9 +179,12 @@ class ExtendedKalmanFilter:
 
     process: HoverProcess
     channels: tuple
-    q_accel: float = 0.05
-    q_angular_accel: float = 30.0
-    q_attitude: float = 0.01
+    # sized on the simulator (docs/sensing.md, "Process noise"): onboard flights of the paper's
+    # scenario and the NEES of motion-capture flights; 0.05, 30 and 0.01, the earlier values,
+    # overstated the errors three times and let the onboard flights chase the noise
+    q_accel: float = 0.0015
+    q_angular_accel: float = 0.9
+    q_attitude: float = 0.001
     q_position: float = 0.0
     bias_walk: float = 0.0
     sigma0: np.ndarray = None
