@@ -8,6 +8,7 @@ steps: 1e-9 in SI units (m, m/s, rad, rad/s) over a flight.
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -304,3 +305,44 @@ def test_ekf_refuses_sensors_it_cannot_use(model, bad):
     with pytest.raises(MfiInputError, match="at least one sensor"):
         ESTIMATORS["ekf"](m, [Accelerometer(rate_hz=1000.0)], ctl)
     assert math.isfinite(1.0)
+
+
+def test_complementary_compares_a_delayed_sample_with_the_state_at_its_time():
+    """Exact motion capture delayed by 10 ms (5 intervals, over a wingbeat) on the vehicle
+    turning at 3 rad/s: the filter compares each sample with its own state at the time the
+    sample's inputs were taken (kept in its history) and applies the difference now, so it
+    stays on the truth to 1e-9; a filter that takes the sample as of now is pulled toward
+    the attitude of 10 ms ago (0.03 rad of turn) and misses by more than 1e-3 rad."""
+    proc = synthetic_process(damping=False)
+    sensors = [MotionCapture(rate_hz=500.0, latency_s=0.01), RateGyro(rate_hz=1000.0)]
+    chans = channels_of(sensors, F_HZ)
+    x0 = proc.mean_state.copy()
+    x0[10:13] = (0.0, 0.0, 3.0)
+    x0 = proc.compose(x0, 0.0)
+    x0[3:6] = 0.0
+    cf = ComplementaryFilter.build(proc, chans)
+    X, Xh, _ = fly(proc, sensors, cf, proc.smooth(x0, 0.0), proc.trim_params, 40, seed=2)
+    for err in errors(X, Xh):
+        assert err.max() < 1e-9
+    blind = ComplementaryFilter.build(proc, tuple(replace(c, latency_s=0.0) for c in chans))
+    X, Xh, _ = fly(proc, sensors, blind, proc.smooth(x0, 0.0), proc.trim_params, 40, seed=2)
+    assert errors(X, Xh)[2][-10:].min() > 1e-3
+
+
+def test_complementary_velocity_observer_learns_a_tilt_bias():
+    """Exact onboard sensors, the ocelli biased by (0.01, -0.01) rad: the biased tilt is an
+    acceleration of about g x 0.01 that the optic flow does not see; the integral of the
+    optic-flow velocity observer (k_a) learns it, and after 100 wingbeats the horizontal
+    velocity is within 1 mm/s.  Without the integral (k_a = 0) the error settles at
+    g x 0.01 / k_v, about 5 mm/s."""
+    proc = synthetic_process()
+    sensors = onboard_sensors()
+    chans = channels_of(sensors, F_HZ)
+    errs = {}
+    for k_a in (100.0, 0.0):
+        cf = ComplementaryFilter.build(proc, chans, k_a=k_a)
+        X, Xh, _ = fly(proc, sensors, cf, proc.mean_state.copy(), proc.trim_params, 100,
+                       seed=4)
+        errs[k_a] = np.linalg.norm(X[-10:, 3:5] - Xh[-10:, 3:5], axis=1)
+    assert errs[100.0].max() < 1e-3
+    assert errs[0.0].min() > 3e-3

@@ -12,7 +12,9 @@ within +-40 mm, roll, pitch and yaw within +-60 deg, at rest), flight ``i`` seed
 noise with ``i``.  Success: recovered by the criterion of the suite (position and attitude
 with motion capture or the true state; attitude and velocity for ``onboard``, which measures
 no absolute position; ``mfi.sensing.metrics``).  The controller is the default LQR on the
-stroke family, designed on the nominal model, 200 wingbeats per flight.
+stroke family, designed on the nominal model, 200 wingbeats per flight; where nothing measures
+the absolute position (``onboard``) the default controller of such a suite, ``lqr-velocity``
+(no horizontal position feedback), unless a row names another.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import numpy as np
 from scipy.stats import chi2
 
 from mfi.body import hover_state
-from mfi.control.registry import build_controller
+from mfi.control.registry import build_controller, default_controller
 from mfi.experiments.hover import PAPER_ATTITUDE_DEG, PAPER_POSITION_MM, recovery_table
 from mfi.experiments.montecarlo import MonteCarloSpec, draw_flight
 from mfi.model import default_model
@@ -41,8 +43,16 @@ WINGBEATS = 200
 
 
 def setup():
-    ctl, model, _ = build_controller("lqr", default_model())
-    return ctl, model
+    """The controllers by name (``lqr``, ``lqr-velocity``) and the model they fly."""
+    ctls = {}
+    for name in ("lqr", "lqr-velocity"):
+        ctls[name], model, _ = build_controller(name, default_model())
+    return ctls, model
+
+
+def ctl_for(ctls, suite, name=None):
+    """The controller ``name``, or the suite's default (``mfi hover`` without --controller)."""
+    return ctls[name or default_controller(None if suite.ideal else suite.sensors)]
 
 
 def paper_start() -> np.ndarray:
@@ -103,18 +113,23 @@ def criterion_of(suite_name: str) -> str:
     return "attitude-velocity" if suite_name.startswith("onboard") else "position-attitude"
 
 
-def part_scenario(ctl, model) -> dict:
+def part_scenario(ctls, model) -> dict:
     rows = []
     x0 = paper_start()
-    for suite_name, est in (("ideal", "full-state"), ("mocap", "ekf"),
-                            ("mocap", "complementary"), ("onboard", "ekf"),
-                            ("onboard", "complementary")):
-        for seed in ((1,) if suite_name == "ideal" else (1, 2, 3)):
+    runs = [("ideal", "full-state", None, (1,)), ("ideal", "full-state", "lqr-velocity", (1,)),
+            ("mocap", "ekf", None, (1, 2, 3)), ("mocap", "complementary", None, (1, 2, 3)),
+            ("onboard", "ekf", None, (1, 2, 3)), ("onboard", "ekf", "lqr", (1, 2, 3)),
+            ("onboard", "complementary", None, (1,))]
+    for suite_name, est, cname, seeds in runs:
+        suite = get_suite(suite_name)
+        ctl = ctl_for(ctls, suite, cname)
+        for seed in seeds:
             t = time.time()
-            r = fly(ctl, model, x0, get_suite(suite_name), est, seed)
-            r.update(suite=suite_name, estimator=est, seed=seed, seconds=time.time() - t)
+            r = fly(ctl, model, x0, suite, est, seed)
+            r.update(suite=suite_name, estimator=est, controller=ctl.name, seed=seed,
+                     seconds=time.time() - t)
             rows.append(r)
-            print(suite_name, est, seed, r["status"], r["recovered_at"],
+            print(suite_name, est, ctl.name, seed, r["status"], r["recovered_at"],
                   r.get("attitude_velocity_recovered_at"), f"{r['seconds']:.1f}s", flush=True)
     return {"rows": rows}
 
@@ -124,9 +139,9 @@ def _starts(n: int) -> list[np.ndarray]:
     return [draw_flight(spec, i)[0] for i in range(n)]
 
 
-def basin(ctl, model, suite, est, n, label) -> dict:
+def basin(ctl, model, suite, est, n, label, crit=None) -> dict:
     X0 = _starts(n)
-    crit = criterion_of(suite.name)
+    crit = crit or criterion_of(suite.name)
     t = time.time()
     if suite.ideal:
         b = simulate_batch(model, np.array(X0), controller=ctl, n_wingbeats=WINGBEATS)
@@ -144,7 +159,8 @@ def basin(ctl, model, suite, est, n, label) -> dict:
         rec_at = np.array([r["recovered_at"] if crit == "position-attitude"
                            else r["attitude_velocity_recovered_at"] for r in rows])
     k = rec_at[ok]
-    out = {"label": label, "suite": suite.name, "estimator": est, "n": n, "criterion": crit,
+    out = {"label": label, "suite": suite.name, "estimator": est, "controller": ctl.name,
+           "n": n, "criterion": crit,
            "success": int(ok.sum()), "attitude_velocity_success": int(av_ok.sum()),
            "median_recovered_at": float(np.median(k)) if len(k) else None,
            "p90_recovered_at": float(np.percentile(k, 90)) if len(k) else None,
@@ -153,17 +169,23 @@ def basin(ctl, model, suite, est, n, label) -> dict:
     return out
 
 
-def part_basin(ctl, model, n: int, n_onboard: int) -> dict:
-    res = [basin(ctl, model, get_suite("ideal"), "full-state", n, "ideal"),
-           basin(ctl, model, get_suite("mocap"), "ekf", n, "mocap ekf")]
-    res.append(basin(ctl, model, get_suite("mocap"), "complementary", n_onboard,
-                     "mocap complementary"))
-    res.append(basin(ctl, model, get_suite("onboard"), "ekf", n_onboard, "onboard ekf"))
-    res.append(basin(ctl, model, get_suite("ideal"), "full-state", n_onboard, "ideal (same n)"))
+def part_basin(ctls, model, n: int, n_small: int, n_onboard: int) -> dict:
+    lqr, vel = ctls["lqr"], ctls["lqr-velocity"]
+    res = [basin(lqr, model, get_suite("ideal"), "full-state", n, "ideal, lqr"),
+           basin(lqr, model, get_suite("mocap"), "ekf", n, "mocap ekf, lqr")]
+    res.append(basin(lqr, model, get_suite("mocap"), "complementary", n_small,
+                     "mocap complementary, lqr"))
+    res.append(basin(lqr, model, get_suite("ideal"), "full-state", n_small,
+                     "ideal, lqr (same n)"))
+    res.append(basin(vel, model, get_suite("ideal"), "full-state", n_onboard,
+                     "ideal, lqr-velocity", crit="attitude-velocity"))
+    res.append(basin(vel, model, get_suite("onboard"), "ekf", n_onboard,
+                     "onboard ekf, lqr-velocity"))
     return {"rows": res}
 
 
-def part_latency(ctl, model, n: int) -> dict:
+def part_latency(ctls, model, n: int) -> dict:
+    ctl = ctls["lqr"]
     base = get_suite("mocap")
     rows = []
     for lat in (0.0, 1e-3, 2e-3, 5e-3):
@@ -180,32 +202,49 @@ def part_latency(ctl, model, n: int) -> dict:
     return {"rows": rows}
 
 
-def part_nees(ctl, model, n: int) -> dict:
-    """NEES of the EKF's handed-over state over ``n`` flights of the mocap suite from the
-    Monte Carlo starts, per boundary; n = 12 (the bias is left out: the gyro's random walk is
-    inside the sensor's memory)."""
+GROUPS = {"position": slice(0, 3), "velocity": slice(3, 6), "attitude": slice(6, 9),
+          "rate": slice(9, 12)}
+
+
+def part_nees(ctls, model, n: int) -> dict:
+    """NEES of the EKF's handed-over state over ``n`` flights of each suite (mocap with the
+    lqr, onboard with lqr-velocity) from the Monte Carlo starts, per boundary: of all 12 error
+    states (the bias is left out: the gyro's random walk is inside the sensor's memory) and of
+    each group of 3 against its own covariance block."""
+    return {"rows": [_nees(ctls, model, "mocap", n), _nees(ctls, model, "onboard", n)]}
+
+
+def _nees(ctls, model, suite_name: str, n: int) -> dict:
     from mfi.sensing.process import hover_process
 
+    suite = get_suite(suite_name)
+    ctl = ctl_for(ctls, suite)
     proc = hover_process(model, ctl)
     X0 = _starts(n)
-    nees = np.full((n, WINGBEATS), np.nan)
+    nees = np.full((n, WINGBEATS, 1 + len(GROUPS)), np.nan)
     for i in range(n):
-        r = fly(ctl, model, X0[i], get_suite("mocap"), "ekf", seed=i, recorder=True)
+        r = fly(ctl, model, X0[i], suite, "ekf", seed=i, recorder=True)
         for k, (xbar, P) in enumerate(r["_log"]):
             xs = proc.smooth(r["_states"][k], 0.0)
             d = np.r_[xs[0:6] - xbar[0:6],
                       quat_log(_qmul(np.r_[xbar[6], -xbar[7:10]], xs[6:10])),
                       xs[10:13] - xbar[10:13]]
-            nees[i, k] = d @ np.linalg.solve(P, d)
+            nees[i, k, 0] = d @ np.linalg.solve(P, d)
+            for g, sl in enumerate(GROUPS.values()):
+                nees[i, k, 1 + g] = d[sl] @ np.linalg.solve(P[sl, sl], d[sl])
     lo, hi = chi2.ppf([0.025, 0.975], n * 12) / n
+    lo3, hi3 = chi2.ppf([0.025, 0.975], n * 3) / n
     avg = np.nanmean(nees, axis=0)
     windows = {}
     for a, b in ((1, 10), (10, 40), (40, 100), (100, WINGBEATS)):
         seg = avg[a:b]
-        windows[f"{a}-{b}"] = {"mean_nees": float(np.nanmean(seg)),
-                               "within_bounds": float(np.mean((seg >= lo) & (seg <= hi)))}
-    out = {"n": n, "dim": 12, "bounds": [float(lo), float(hi)], "windows": windows,
-           "avg_nees": avg.tolist()}
+        windows[f"{a}-{b}"] = {
+            "mean_nees": float(np.nanmean(seg[:, 0])),
+            "within_bounds": float(np.mean((seg[:, 0] >= lo) & (seg[:, 0] <= hi))),
+            **{g: float(np.nanmean(seg[:, 1 + j])) for j, g in enumerate(GROUPS)}}
+    out = {"suite": suite_name, "controller": ctl.name, "n": n, "dim": 12,
+           "bounds": [float(lo), float(hi)], "group_bounds": [float(lo3), float(hi3)],
+           "windows": windows, "avg_nees": avg[:, 0].tolist()}
     print(json.dumps({k: v for k, v in out.items() if k != "avg_nees"}), flush=True)
     return out
 
@@ -222,21 +261,22 @@ def main() -> None:
                     required=True)
     ap.add_argument("--n", type=int, default=100, help="flights of the mocap basin")
     ap.add_argument("--n-small", type=int, default=20,
-                    help="flights of the latency, noise, onboard and NEES studies")
+                    help="flights of the latency, noise and NEES studies")
+    ap.add_argument("--n-onboard", type=int, default=100, help="flights of the onboard basin")
     a = ap.parse_args()
     if a.part == "tables":
         print(tables())
         return
-    ctl, model = setup()
+    ctls, model = setup()
     t = time.time()
     if a.part == "scenario":
-        res = part_scenario(ctl, model)
+        res = part_scenario(ctls, model)
     elif a.part == "basin":
-        res = part_basin(ctl, model, a.n, a.n_small)
+        res = part_basin(ctls, model, a.n, a.n_small, a.n_onboard)
     elif a.part == "latency":
-        res = part_latency(ctl, model, a.n_small)
+        res = part_latency(ctls, model, a.n_small)
     else:
-        res = part_nees(ctl, model, a.n_small)
+        res = part_nees(ctls, model, a.n_small)
     res["seconds"] = time.time() - t
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / f"{a.part}.json").write_text(json.dumps(res, indent=1, default=_jsonable))
@@ -251,16 +291,17 @@ def tables() -> str:
     out = []
     f = OUT / "scenario.json"
     if f.exists():
-        out += ["| suite | estimator | seed | status | recovered (position, attitude) at "
-                "wingbeat | attitude and velocity at | final position [mm] | final attitude "
-                "[deg] | RMS error: position [mm], velocity [mm/s], attitude [deg], rate "
-                "[rad/s] |", "|---|---|---|---|---|---|---|---|---|"]
+        out += ["| suite | estimator | controller | seed | status | recovered (position, "
+                "attitude) at wingbeat | attitude and velocity at | final position [mm] | "
+                "final attitude [deg] | RMS error: position [mm], velocity [mm/s], attitude "
+                "[deg], rate [rad/s] |", "|---|---|---|---|---|---|---|---|---|---|"]
         for r in json.loads(f.read_text())["rows"]:
             e = r.get("estimation_error")
             err = "–" if not e else (
                 f"{e['position_mm']['rms']:.3g}, {1e3 * e['velocity_mps']['rms']:.3g}, "
                 f"{e['attitude_deg']['rms']:.3g}, {e['rate_radps']['rms']:.3g}")
-            out.append(f"| {r['suite']} | {r['estimator']} | {r['seed']} | {r['status']} | "
+            out.append(f"| {r['suite']} | {r['estimator']} | {r['controller']} | {r['seed']} | "
+                       f"{r['status']} | "
                        f"{_k(r['recovered_at'])} | {_k(r.get('attitude_velocity_recovered_at'))}"
                        f" | {r['final_position_mm']:.3g} | {r['final_attitude_deg']:.3g} | "
                        f"{err} |")
@@ -280,13 +321,18 @@ def tables() -> str:
         out.append("")
     f = OUT / "nees.json"
     if f.exists():
-        r = json.loads(f.read_text())
-        lo, hi = r["bounds"]
-        out += [f"95 % bounds of the average NEES ({r['n']} flights, {r['dim']} states): "
-                f"[{lo:.2f}, {hi:.2f}]", "", "| wingbeats | mean of the average NEES | "
-                "share of boundaries within the bounds |", "|---|---|---|"]
-        for w, v in r["windows"].items():
-            out.append(f"| {w} | {v['mean_nees']:.2f} | {100 * v['within_bounds']:.0f} % |")
+        for r in json.loads(f.read_text())["rows"]:
+            lo, hi = r["bounds"]
+            lo3, hi3 = r["group_bounds"]
+            out += [f"{r['suite']} ({r['controller']}): 95 % bounds of the average NEES "
+                    f"({r['n']} flights): [{lo:.2f}, {hi:.2f}] for the 12 states, "
+                    f"[{lo3:.2f}, {hi3:.2f}] for a group of 3", "",
+                    "| wingbeats | average NEES (12) | share within the bounds | position | "
+                    "velocity | attitude | rate |", "|---|---|---|---|---|---|---|"]
+            for w, v in r["windows"].items():
+                out.append(f"| {w} | {v['mean_nees']:.2f} | {100 * v['within_bounds']:.0f} % "
+                           f"| " + " | ".join(f"{v[g]:.2f}" for g in GROUPS) + " |")
+            out.append("")
     return "\n".join(out)
 
 

@@ -46,7 +46,8 @@ def results(preset: PresetOpt = "mfi",
             out: OutOpt = Path("mfi-out/results"),
             wingbeats: Annotated[int, typer.Option(help="Wingbeats per flight.")] = 200,
             as_json: JsonOpt = False) -> None:
-    """The paper's scenario under every controller: figures and a comparison table."""
+    """The paper's scenario under every controller that returns to the target (all but
+    lqr-velocity): figures and a comparison table."""
     from mfi.experiments.results import compare_controllers
 
     if wingbeats < 1:
@@ -97,9 +98,9 @@ def basin(preset: PresetOpt = "mfi",
           wingbeats: Annotated[int, typer.Option(help="Wingbeats per flight.")] = 200,
           out: OutOpt = Path("mfi-out/basin"),
           as_json: JsonOpt = False) -> None:
-    """Success rate against the angle from upright for every controller (but paper and
-    paper-monotone), uniform random attitudes, at rest and moving and spinning (Monte Carlo
-    runs; minutes)."""
+    """Success rate against the angle from upright for every controller (but paper,
+    paper-monotone and lqr-velocity), uniform random attitudes, at rest and moving and
+    spinning (Monte Carlo runs; minutes)."""
     from mfi.experiments.basin import BasinConfig, basin_table, run_basin
 
     _seed(seed)

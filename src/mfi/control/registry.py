@@ -38,11 +38,15 @@ from mfi.identify import RHO_FREQUENCY
 from mfi.kinematics import family
 from mfi.model import Model
 
-__all__ = ["CONTROLLERS", "DEFAULT_CONTROLLER", "DEFAULT_CONTROLLER_NO_POSITION",
-           "DEFAULT_KINEMATICS", "build_controller", "default_controller", "lqr_weights"]
+__all__ = ["CONTROLLERS", "POSITION_CONTROLLERS", "DEFAULT_CONTROLLER",
+           "DEFAULT_CONTROLLER_NO_POSITION", "DEFAULT_KINEMATICS", "build_controller",
+           "default_controller", "lqr_weights"]
 
 CONTROLLERS = ("lqr", "lqr-velocity", "paper", "paper-monotone", "paper-stroke", "paper-tuned",
                "large-basin")
+#: The controllers that bring the position back to the target: the recovery studies (``mfi
+#: results``, ``mfi basin``, ``mfi mintime``) compare these; ``lqr-velocity`` only stops.
+POSITION_CONTROLLERS = tuple(c for c in CONTROLLERS if c != "lqr-velocity")
 DEFAULT_CONTROLLER = "lqr"
 #: The default where nothing measures the absolute horizontal position.
 DEFAULT_CONTROLLER_NO_POSITION = "lqr-velocity"

@@ -49,11 +49,12 @@ class BasinConfig:
 
 
 def default_runs() -> list[tuple[str, str | None, str]]:
-    """``(controller, kinematics, label)``: every registered controller but :data:`SKIPPED`,
+    """``(controller, kinematics, label)``: every controller of ``POSITION_CONTROLLERS``
+    (all but ``lqr-velocity``, which does not return to the target) but :data:`SKIPPED`,
     and the LQR also on the ``antisymmetric`` family."""
-    from mfi.control.registry import CONTROLLERS
+    from mfi.control.registry import POSITION_CONTROLLERS
 
-    runs = [(name, None, name) for name in CONTROLLERS if name not in SKIPPED]
+    runs = [(name, None, name) for name in POSITION_CONTROLLERS if name not in SKIPPED]
     runs.insert(1, ("lqr", "antisymmetric", "lqr-antisymmetric"))
     return runs
 

@@ -550,11 +550,12 @@ def _problem(model: Model, kinematics: str, rho: float, x0: np.ndarray):
 
 
 def controller_rows(model: Model, wingbeats: int = 200) -> list[dict]:
-    """The paper's scenario under every registered controller (as ``mfi results`` flies it)."""
-    from mfi.control.registry import CONTROLLERS, build_controller
+    """The paper's scenario under every controller that returns to the target (as ``mfi
+    results`` flies it)."""
+    from mfi.control.registry import POSITION_CONTROLLERS, build_controller
     from mfi.experiments.hover import run_hover
 
-    runs = [(name, None) for name in CONTROLLERS]
+    runs = [(name, None) for name in POSITION_CONTROLLERS]
     runs.insert(1, ("lqr", "antisymmetric"))
     rows = []
     for name, kin in runs:

@@ -5,16 +5,17 @@ from __future__ import annotations
 from dataclasses import asdict
 from pathlib import Path
 
-from mfi.control.registry import CONTROLLERS, build_controller
+from mfi.control.registry import POSITION_CONTROLLERS, build_controller
 from mfi.experiments.hover import run_hover, write_hover
 from mfi.io import ensure_dir, write_json_atomic, write_text_atomic
 from mfi.model import Model
 
 __all__ = ["compare_controllers", "RUNS"]
 
-#: (controller, kinematics, output folder) of each row: every controller on its default
+#: (controller, kinematics, output folder) of each row: every controller that brings the
+#: position back (``POSITION_CONTROLLERS``: all but ``lqr-velocity``) on its default
 #: kinematics, and the LQR also on the antisymmetric family of eq. 8.
-RUNS = [(name, None, name) for name in CONTROLLERS]
+RUNS = [(name, None, name) for name in POSITION_CONTROLLERS]
 RUNS.insert(1, ("lqr", "antisymmetric", "lqr-antisymmetric"))
 
 

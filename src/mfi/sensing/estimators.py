@@ -83,6 +83,7 @@ def build_complementary(model, sensors, controller, **options):
     from mfi.sensing.process import hover_process
 
     proc = hover_process(model, controller)
+    options.setdefault("model", model)
     return ComplementaryFilter.build(proc, channels_of(sensors, _wingbeat_hz(proc)), **options)
 
 
