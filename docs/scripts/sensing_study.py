@@ -4,6 +4,7 @@
     nice -n 10 python docs/scripts/sensing_study.py --part basin      # Monte Carlo basin
     nice -n 10 python docs/scripts/sensing_study.py --part latency    # latency and noise
     nice -n 10 python docs/scripts/sensing_study.py --part nees       # EKF consistency
+    nice -n 10 python docs/scripts/sensing_study.py --part qsweep     # EKF process noise
     python docs/scripts/sensing_study.py --part tables                # markdown from the JSON
 
 Each part writes ``docs/results/sensing/<part>.json`` and prints its markdown table.  The
@@ -59,13 +60,15 @@ def paper_start() -> np.ndarray:
     return hover_state(np.array(PAPER_POSITION_MM) * 1e-3, np.radians(PAPER_ATTITUDE_DEG))
 
 
-def fly(ctl, model, x0, suite, estimator, seed, wingbeats=WINGBEATS, recorder=False):
-    """One flight; returns a dict of its figures (and the recorder's log if asked)."""
+def fly(ctl, model, x0, suite, estimator, seed, wingbeats=WINGBEATS, recorder=False,
+        options=None):
+    """One flight; returns a dict of its figures (and the recorder's log if asked).
+    ``options``: keyword arguments of the estimator's factory (the EKF's process noise)."""
     if suite.ideal:
         rec = simulate(model, x0, controller=ctl, n_wingbeats=wingbeats)
         est_err = None
     else:
-        est = ESTIMATORS[estimator](model, list(suite.sensors), ctl)
+        est = ESTIMATORS[estimator](model, list(suite.sensors), ctl, **(options or {}))
         log = None
         if recorder:
             est = _Recorder(est)
@@ -82,6 +85,9 @@ def fly(ctl, model, x0, suite, estimator, seed, wingbeats=WINGBEATS, recorder=Fa
     if rec.wingbeats >= 1:
         av = velocity_recovery_table(rec.states[None], rec.t_s[None], done)
         out["attitude_velocity_recovered_at"] = int(np.asarray(av["recovered_at"])[0])
+        speed = (np.linalg.norm(np.diff(rec.states[:, 0:3], axis=0), axis=1)
+                 / np.diff(rec.t_s))
+        out["max_speed_last50_mmps"] = float(1e3 * speed[-50:].max())
     if est_err is not None:
         out["estimation_error"] = est_err
     if recorder:
@@ -169,18 +175,31 @@ def basin(ctl, model, suite, est, n, label, crit=None) -> dict:
     return out
 
 
-def part_basin(ctls, model, n: int, n_small: int, n_onboard: int) -> dict:
-    lqr, vel = ctls["lqr"], ctls["lqr-velocity"]
-    res = [basin(lqr, model, get_suite("ideal"), "full-state", n, "ideal, lqr"),
-           basin(lqr, model, get_suite("mocap"), "ekf", n, "mocap ekf, lqr")]
-    res.append(basin(lqr, model, get_suite("mocap"), "complementary", n_small,
-                     "mocap complementary, lqr"))
-    res.append(basin(lqr, model, get_suite("ideal"), "full-state", n_small,
-                     "ideal, lqr (same n)"))
-    res.append(basin(vel, model, get_suite("ideal"), "full-state", n_onboard,
-                     "ideal, lqr-velocity", crit="attitude-velocity"))
-    res.append(basin(vel, model, get_suite("onboard"), "ekf", n_onboard,
-                     "onboard ekf, lqr-velocity"))
+def basin_rows(n: int, n_small: int, n_onboard: int) -> list[tuple]:
+    """``(label, controller, suite, estimator, n, criterion)`` of each row of the basin."""
+    return [("ideal, lqr", "lqr", "ideal", "full-state", n, None),
+            ("mocap ekf, lqr", "lqr", "mocap", "ekf", n, None),
+            ("mocap complementary, lqr", "lqr", "mocap", "complementary", n_small, None),
+            ("ideal, lqr (same n)", "lqr", "ideal", "full-state", n_small, None),
+            ("ideal, lqr-velocity", "lqr-velocity", "ideal", "full-state", n_onboard,
+             "attitude-velocity"),
+            ("onboard ekf, lqr-velocity", "lqr-velocity", "onboard", "ekf", n_onboard, None),
+            ("onboard complementary, lqr-velocity", "lqr-velocity", "onboard", "complementary",
+             n_small, None)]
+
+
+def part_basin(ctls, model, n: int, n_small: int, n_onboard: int, only=None) -> dict:
+    """The basin rows (:func:`basin_rows`); ``only``: re-run just the rows of these labels and
+    keep the others of the existing ``basin.json``."""
+    old = {}
+    if only and (OUT / "basin.json").exists():
+        old = {r["label"]: r for r in json.loads((OUT / "basin.json").read_text())["rows"]}
+    res = []
+    for label, cname, suite, est, k, crit in basin_rows(n, n_small, n_onboard):
+        if only and label not in only and label in old:
+            res.append(old[label])
+        else:
+            res.append(basin(ctls[cname], model, get_suite(suite), est, k, label, crit=crit))
     return {"rows": res}
 
 
@@ -214,7 +233,42 @@ def part_nees(ctls, model, n: int) -> dict:
     return {"rows": [_nees(ctls, model, "mocap", n), _nees(ctls, model, "onboard", n)]}
 
 
-def _nees(ctls, model, suite_name: str, n: int) -> dict:
+#: (accel, angular accel, attitude) process noise as multiples of the earlier defaults 0.05
+#: m/s^2/sqrt(Hz), 30 rad/s^2/sqrt(Hz), 0.01 rad/sqrt(s); the chosen ones are (0.03, 0.03, 0.1)
+Q_EARLIER = np.r_[0.05, 30.0, 0.01]
+Q_SWEEP = [((1, 1, 1), "lqr"), ((0.1, 0.1, 0.1), "lqr"), ((0.03, 0.03, 0.03), "lqr"),
+           ((0.01, 0.01, 0.01), "lqr"), ((0.03, 0.1, 0.1), "lqr"),
+           ((1, 1, 1), "lqr-velocity"), ((0.1, 0.1, 0.1), "lqr-velocity"),
+           ((0.03, 0.1, 0.1), "lqr-velocity"), ((0.03, 0.03, 0.1), "lqr-velocity"),
+           ((0.03, 0.01, 0.1), "lqr-velocity"), ((0.03, 0.003, 0.1), "lqr-velocity")]
+
+
+def q_options(scales) -> dict:
+    q = [float(f"{v:.12g}") for v in Q_EARLIER * np.asarray(scales, dtype=float)]
+    return {"q_accel": q[0], "q_angular_accel": q[1], "q_attitude": q[2]}
+
+
+def part_qsweep(ctls, model, n_nees: int = 10) -> dict:
+    """The EKF's process noise: the paper's scenario on ``onboard`` (seeds 1-3) for each
+    (scales, controller) of :data:`Q_SWEEP`, and the NEES of ``n_nees`` mocap flights (lqr)
+    for each scale set flown with lqr-velocity."""
+    rows = []
+    for scales, cname in Q_SWEEP:
+        opts = q_options(scales)
+        flights = [fly(ctls[cname], model, paper_start(), get_suite("onboard"), "ekf", seed,
+                       options=opts) for seed in (1, 2, 3)]
+        row = {"scales": list(scales), "controller": cname, **opts,
+               "status": [f["status"] for f in flights],
+               "recovered_at": [f.get("attitude_velocity_recovered_at", -1) for f in flights],
+               "max_speed_last50_mmps": [f.get("max_speed_last50_mmps") for f in flights]}
+        if cname == "lqr-velocity":
+            row["mocap_nees"] = _nees(ctls, model, "mocap", n_nees, opts)["windows"]
+        print(json.dumps(row), flush=True)
+        rows.append(row)
+    return {"rows": rows, "n_nees": n_nees}
+
+
+def _nees(ctls, model, suite_name: str, n: int, options=None) -> dict:
     from mfi.sensing.process import hover_process
 
     suite = get_suite(suite_name)
@@ -223,7 +277,7 @@ def _nees(ctls, model, suite_name: str, n: int) -> dict:
     X0 = _starts(n)
     nees = np.full((n, WINGBEATS, 1 + len(GROUPS)), np.nan)
     for i in range(n):
-        r = fly(ctl, model, X0[i], suite, "ekf", seed=i, recorder=True)
+        r = fly(ctl, model, X0[i], suite, "ekf", seed=i, recorder=True, options=options)
         for k, (xbar, P) in enumerate(r["_log"]):
             xs = proc.smooth(r["_states"][k], 0.0)
             d = np.r_[xs[0:6] - xbar[0:6],
@@ -257,12 +311,15 @@ def _qmul(a, b):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=("scenario", "basin", "latency", "nees", "tables"),
+    ap.add_argument("--part", choices=("scenario", "basin", "latency", "nees", "qsweep",
+                                       "tables"),
                     required=True)
     ap.add_argument("--n", type=int, default=100, help="flights of the mocap basin")
     ap.add_argument("--n-small", type=int, default=20,
                     help="flights of the latency, noise and NEES studies")
     ap.add_argument("--n-onboard", type=int, default=100, help="flights of the onboard basin")
+    ap.add_argument("--rows", default=None,
+                    help="basin: re-run only these rows (labels separated by ';'), keep the rest")
     a = ap.parse_args()
     if a.part == "tables":
         print(tables())
@@ -272,9 +329,12 @@ def main() -> None:
     if a.part == "scenario":
         res = part_scenario(ctls, model)
     elif a.part == "basin":
-        res = part_basin(ctls, model, a.n, a.n_small, a.n_onboard)
+        only = None if a.rows is None else [x.strip() for x in a.rows.split(";")]
+        res = part_basin(ctls, model, a.n, a.n_small, a.n_onboard, only)
     elif a.part == "latency":
         res = part_latency(ctls, model, a.n_small)
+    elif a.part == "qsweep":
+        res = part_qsweep(ctls, model)
     else:
         res = part_nees(ctls, model, a.n_small)
     res["seconds"] = time.time() - t
@@ -289,51 +349,75 @@ def _k(v) -> str:
 def tables() -> str:
     """The markdown tables of docs/sensing.md from the parts' JSON files."""
     out = []
-    f = OUT / "scenario.json"
-    if f.exists():
-        out += ["| suite | estimator | controller | seed | status | recovered (position, "
-                "attitude) at wingbeat | attitude and velocity at | final position [mm] | "
-                "final attitude [deg] | RMS error: position [mm], velocity [mm/s], attitude "
-                "[deg], rate [rad/s] |", "|---|---|---|---|---|---|---|---|---|---|"]
-        for r in json.loads(f.read_text())["rows"]:
-            e = r.get("estimation_error")
-            err = "–" if not e else (
-                f"{e['position_mm']['rms']:.3g}, {1e3 * e['velocity_mps']['rms']:.3g}, "
-                f"{e['attitude_deg']['rms']:.3g}, {e['rate_radps']['rms']:.3g}")
-            out.append(f"| {r['suite']} | {r['estimator']} | {r['controller']} | {r['seed']} | "
-                       f"{r['status']} | "
-                       f"{_k(r['recovered_at'])} | {_k(r.get('attitude_velocity_recovered_at'))}"
-                       f" | {r['final_position_mm']:.3g} | {r['final_attitude_deg']:.3g} | "
-                       f"{err} |")
-        out.append("")
-    for part in ("basin", "latency"):
+    for part, table in (("scenario", _scenario_table), ("basin", _basin_table),
+                        ("latency", _basin_table), ("qsweep", _qsweep_table),
+                        ("nees", _nees_table)):
         f = OUT / f"{part}.json"
-        if not f.exists():
-            continue
-        out += ["| flights | criterion | n | recovered | median (90th pct) wingbeat | "
-                "paper's scenario: recovered at |", "|---|---|---|---|---|---|"]
-        for r in json.loads(f.read_text())["rows"]:
-            med = "–" if r["median_recovered_at"] is None else (
-                f"{r['median_recovered_at']:g} ({r['p90_recovered_at']:g})")
-            paper = _k(r["paper"]["recovered_at"]) if "paper" in r else ""
-            out.append(f"| {r['label']} | {r['criterion']} | {r['n']} | {r['success']} | "
-                       f"{med} | {paper} |")
-        out.append("")
-    f = OUT / "nees.json"
-    if f.exists():
-        for r in json.loads(f.read_text())["rows"]:
-            lo, hi = r["bounds"]
-            lo3, hi3 = r["group_bounds"]
-            out += [f"{r['suite']} ({r['controller']}): 95 % bounds of the average NEES "
-                    f"({r['n']} flights): [{lo:.2f}, {hi:.2f}] for the 12 states, "
-                    f"[{lo3:.2f}, {hi3:.2f}] for a group of 3", "",
-                    "| wingbeats | average NEES (12) | share within the bounds | position | "
-                    "velocity | attitude | rate |", "|---|---|---|---|---|---|---|"]
-            for w, v in r["windows"].items():
-                out.append(f"| {w} | {v['mean_nees']:.2f} | {100 * v['within_bounds']:.0f} % "
-                           f"| " + " | ".join(f"{v[g]:.2f}" for g in GROUPS) + " |")
-            out.append("")
+        if f.exists():
+            out += table(json.loads(f.read_text())) + [""]
     return "\n".join(out)
+
+
+def _scenario_table(res: dict) -> list[str]:
+    out = ["| suite | estimator | controller | seed | status | recovered (position, attitude) "
+           "at wingbeat | attitude and velocity at | final position [mm] | final attitude "
+           "[deg] | RMS error: position [mm], velocity [mm/s], attitude [deg], rate [rad/s] |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in res["rows"]:
+        e = r.get("estimation_error")
+        err = "–" if not e else (
+            f"{e['position_mm']['rms']:.3g}, {1e3 * e['velocity_mps']['rms']:.3g}, "
+            f"{e['attitude_deg']['rms']:.3g}, {e['rate_radps']['rms']:.3g}")
+        out.append(f"| {r['suite']} | {r['estimator']} | {r['controller']} | {r['seed']} | "
+                   f"{r['status']} | {_k(r['recovered_at'])} | "
+                   f"{_k(r.get('attitude_velocity_recovered_at'))} | "
+                   f"{r['final_position_mm']:.3g} | {r['final_attitude_deg']:.3g} | {err} |")
+    return out
+
+
+def _basin_table(res: dict) -> list[str]:
+    out = ["| flights | criterion | n | recovered | median (90th pct) wingbeat | "
+           "paper's scenario: recovered at |", "|---|---|---|---|---|---|"]
+    for r in res["rows"]:
+        med = "–" if r["median_recovered_at"] is None else (
+            f"{r['median_recovered_at']:g} ({r['p90_recovered_at']:g})")
+        paper = _k(r["paper"]["recovered_at"]) if "paper" in r else ""
+        out.append(f"| {r['label']} | {r['criterion']} | {r['n']} | {r['success']} | "
+                   f"{med} | {paper} |")
+    return out
+
+
+def _qsweep_table(res: dict) -> list[str]:
+    out = ["| process noise (x earlier: accel, angular accel, attitude) | controller | "
+           "onboard, seeds 1, 2, 3: attitude and velocity recovered at | largest wingbeat-mean "
+           "speed, last 50 wingbeats [mm/s] | mocap NEES (12), wingbeats 1-10, 10-40, "
+           "40-100, 100-200 |", "|---|---|---|---|---|"]
+    for r in res["rows"]:
+        rec = ", ".join("diverged" if not st.startswith("ok") else _k(k)
+                        for st, k in zip(r["status"], r["recovered_at"], strict=True))
+        sp = ", ".join("–" if v is None else f"{v:.1f}" for v in r["max_speed_last50_mmps"])
+        nees = ("" if "mocap_nees" not in r else
+                ", ".join(f"{w['mean_nees']:.1f}" for w in r["mocap_nees"].values()))
+        sc = ", ".join(f"{x:g}" for x in r["scales"])
+        out.append(f"| {sc} | {r['controller']} | {rec} | {sp} | {nees} |")
+    return out
+
+
+def _nees_table(res: dict) -> list[str]:
+    out = []
+    for r in res["rows"]:
+        lo, hi = r["bounds"]
+        lo3, hi3 = r["group_bounds"]
+        out += [f"{r['suite']} ({r['controller']}): 95 % bounds of the average NEES "
+                f"({r['n']} flights): [{lo:.2f}, {hi:.2f}] for the 12 states, "
+                f"[{lo3:.2f}, {hi3:.2f}] for a group of 3", "",
+                "| wingbeats | average NEES (12) | share within the bounds | position | "
+                "velocity | attitude | rate |", "|---|---|---|---|---|---|---|"]
+        for w, v in r["windows"].items():
+            out.append(f"| {w} | {v['mean_nees']:.2f} | {100 * v['within_bounds']:.0f} % | "
+                       + " | ".join(f"{v[g]:.2f}" for g in GROUPS) + " |")
+        out.append("")
+    return out[:-1]
 
 
 def _jsonable(o):

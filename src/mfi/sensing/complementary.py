@@ -24,13 +24,19 @@ formed when an attitude reference arrives and acts over that reference's sample 
 
 Position and velocity: with motion capture, ``p_hat' = v_hat + 2 zeta w_n (p_y - p_hat)``,
 ``v_hat' = a + w_n^2 (p_y - p_hat)``, ``a = R_hat f_b(u) / m - g e_z`` from the averaged model's
-mean force; without it, the altitude from a time-of-flight range by the same observer, the
-horizontal velocity from optic flow (``v_b,xy = d (flow + (omega_y, -omega_x))``) by
-``v_hat' = a + k_v (v_flow - v_hat)`` and the horizontal position integrated (it drifts).  The
-filter ignores latency (except for the phase of the orbit's deviation).  Gains (assumed, chosen
-for the suites of :mod:`mfi.sensing.suites`): ``k_P = 20 /s``, ``k_I = k_P^2 / 4`` (the
-linearised attitude-bias loop ``s^2 + k_P s + k_I`` critically damped), ``k_psi = 0.5``,
-``w_n = 30 rad/s``, ``zeta = 0.7``, ``k_v = 20 /s``.
+mean force; without it, the altitude from a time-of-flight range by the same observer at
+``w_n_tof``, the horizontal velocity from optic flow (``v_b,xy = d (flow + (omega_y,
+-omega_x))``) by ``v_hat' = a + a_hat + k_v (v_flow - v_hat)``, ``a_hat' = k_a (v_flow -
+v_hat)`` (``a_hat`` learns a horizontal acceleration bias: a tilt bias of the attitude
+reference times g) and the horizontal position integrated (it drifts).
+
+The deviation is that of one wingbeat of the model of record from the boundary estimate under
+the parameters flown where the filter has ``model`` (as the EKF), else the orbit's.  A sample of
+latency ``L`` is compared with the filter's state at ``t - L`` (a history of its full states,
+interpolated) and the difference applied to the state now.  Gains (assumed, chosen for the
+suites of :mod:`mfi.sensing.suites`): ``k_P = 20 /s``, ``k_I = k_P^2 / 4`` (the linearised
+attitude-bias loop ``s^2 + k_P s + k_I`` critically damped), ``k_psi = 0.5``,
+``w_n = 30 rad/s``, ``w_n_tof = 3 rad/s``, ``zeta = 0.7``, ``k_v = 20 /s``, ``k_a = k_v^2 / 4``.
 """
 
 from __future__ import annotations
