@@ -191,34 +191,48 @@ def basin_rows(n: int, n_small: int, n_onboard: int) -> list[tuple]:
 def part_basin(ctls, model, n: int, n_small: int, n_onboard: int, only=None) -> dict:
     """The basin rows (:func:`basin_rows`); ``only``: re-run just the rows of these labels and
     keep the others of the existing ``basin.json``."""
+    def run(label, cname, suite, est, k, crit):
+        return basin(ctls[cname], model, get_suite(suite), est, k, label, crit=crit)
+
+    return {"rows": _rows("basin", basin_rows(n, n_small, n_onboard), run, only)}
+
+
+def _rows(part: str, specs, run, only) -> list[dict]:
+    """Each spec ``(label, ...)`` run by ``run(*spec)``, or with ``only`` (labels) only those
+    and the rest kept from ``<part>.json``."""
     old = {}
-    if only and (OUT / "basin.json").exists():
-        old = {r["label"]: r for r in json.loads((OUT / "basin.json").read_text())["rows"]}
-    res = []
-    for label, cname, suite, est, k, crit in basin_rows(n, n_small, n_onboard):
-        if only and label not in only and label in old:
-            res.append(old[label])
-        else:
-            res.append(basin(ctls[cname], model, get_suite(suite), est, k, label, crit=crit))
-    return {"rows": res}
+    if only and (OUT / f"{part}.json").exists():
+        old = {r["label"]: r for r in json.loads((OUT / f"{part}.json").read_text())["rows"]}
+    return [old[sp[0]] if only and sp[0] not in only and sp[0] in old else run(*sp)
+            for sp in specs]
 
 
-def part_latency(ctls, model, n: int) -> dict:
-    ctl = ctls["lqr"]
-    base = get_suite("mocap")
-    rows = []
-    for lat in (0.0, 1e-3, 2e-3, 5e-3):
-        s = base.with_latency(lat)
-        r = basin(ctl, model, s, "ekf", n, f"latency {lat * 1e3:g} ms")
-        r["paper"] = fly(ctl, model, paper_start(), s, "ekf", 1)
-        r["paper"].pop("estimation_error", None)
-        rows.append(r)
-    for k in (1.0, 3.0, 10.0):
-        s = base.with_noise(k)
-        r = basin(ctl, model, s, "ekf", n, f"noise x{k:g}")
-        r["paper"] = fly(ctl, model, paper_start(), s, "ekf", 1)
-        rows.append(r)
-    return {"rows": rows}
+def latency_rows() -> list[tuple]:
+    """``(label, suite, latency [s] or None, noise factor, controller)`` of the latency and
+    noise study: the mocap suite with the lqr, and the onboard suite's noise with lqr-velocity
+    (its latency is not varied: the optic flow's 10 ms is a frame, and a latency that is not
+    a whole number of frames mixes two frames, Suites)."""
+    rows = [(f"latency {lat * 1e3:g} ms", "mocap", lat, 1.0, "lqr")
+            for lat in (0.0, 1e-3, 2e-3, 5e-3)]
+    rows += [(f"noise x{k:g}", "mocap", None, k, "lqr") for k in (1.0, 3.0, 10.0)]
+    rows += [(f"onboard noise x{k:g}", "onboard", None, k, "lqr-velocity")
+             for k in (1.0, 3.0, 10.0)]
+    return rows
+
+
+def part_latency(ctls, model, n: int, only=None) -> dict:
+    def run(label, suite_name, lat, k, cname):
+        s = get_suite(suite_name)
+        s = s.with_latency(lat) if lat is not None else s.with_noise(k)
+        r = basin(ctls[cname], model, s, "ekf", n, label)
+        p = fly(ctls[cname], model, paper_start(), s, "ekf", 1)
+        p.pop("estimation_error", None)
+        r["paper"] = p
+        r["paper_recovered_at"] = (p["recovered_at"] if r["criterion"] == "position-attitude"
+                                   else p.get("attitude_velocity_recovered_at", -1))
+        return r
+
+    return {"rows": _rows("latency", latency_rows(), run, only)}
 
 
 GROUPS = {"position": slice(0, 3), "velocity": slice(3, 6), "attitude": slice(6, 9),
@@ -319,20 +333,21 @@ def main() -> None:
                     help="flights of the latency, noise and NEES studies")
     ap.add_argument("--n-onboard", type=int, default=100, help="flights of the onboard basin")
     ap.add_argument("--rows", default=None,
-                    help="basin: re-run only these rows (labels separated by ';'), keep the rest")
+                    help="basin, latency: re-run only these rows (labels separated by ';'), "
+                         "keep the rest")
     a = ap.parse_args()
     if a.part == "tables":
         print(tables())
         return
     ctls, model = setup()
+    only = None if a.rows is None else [x.strip() for x in a.rows.split(";")]
     t = time.time()
     if a.part == "scenario":
         res = part_scenario(ctls, model)
     elif a.part == "basin":
-        only = None if a.rows is None else [x.strip() for x in a.rows.split(";")]
         res = part_basin(ctls, model, a.n, a.n_small, a.n_onboard, only)
     elif a.part == "latency":
-        res = part_latency(ctls, model, a.n_small)
+        res = part_latency(ctls, model, a.n_small, only)
     elif a.part == "qsweep":
         res = part_qsweep(ctls, model)
     else:
@@ -381,7 +396,8 @@ def _basin_table(res: dict) -> list[str]:
     for r in res["rows"]:
         med = "–" if r["median_recovered_at"] is None else (
             f"{r['median_recovered_at']:g} ({r['p90_recovered_at']:g})")
-        paper = _k(r["paper"]["recovered_at"]) if "paper" in r else ""
+        paper = "" if "paper" not in r else _k(r.get("paper_recovered_at",
+                                                    r["paper"]["recovered_at"]))
         out.append(f"| {r['label']} | {r['criterion']} | {r['n']} | {r['success']} | "
                    f"{med} | {paper} |")
     return out

@@ -101,6 +101,11 @@ def quat_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
 def rotation_matrix(q: np.ndarray) -> np.ndarray:
     """``R_WB`` of quaternions ``q`` (..., 4); returns (..., 3, 3)."""
     q = np.asarray(q, dtype=float)
+    if q.shape == (4,):  # one quaternion (the filters' hot path): the same arithmetic, as floats
+        w, x, y, z = (q / np.linalg.norm(q, axis=-1, keepdims=True)).tolist()
+        return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
     w, x, y, z = np.moveaxis(q / np.linalg.norm(q, axis=-1, keepdims=True), -1, 0)
     return np.stack([
         np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),

@@ -56,7 +56,8 @@ def quat_from_rotvec(r: np.ndarray) -> np.ndarray:
     a = float(np.linalg.norm(r))
     if a == 0.0:
         return np.array([1.0, 0.0, 0.0, 0.0])
-    return np.r_[math.cos(a / 2), math.sin(a / 2) * r / a]
+    v = math.sin(a / 2) * r / a
+    return np.array([math.cos(a / 2), v[0], v[1], v[2]])
 
 
 def rotation_angle(q_a: np.ndarray, q_b: np.ndarray) -> float:
