@@ -70,3 +70,13 @@ def test_euler_roundtrip_and_convention():
     # positive pitch tilts the nose down and z_b forward (MODEL.md section 1)
     R = rotation_matrix(quat_from_euler(0.0, 0.3, 0.0))
     assert R[2, 0] < 0 and R[0, 2] > 0
+
+
+def test_rotation_matrix_of_one_quaternion_is_the_batch_one_bit_for_bit():
+    """The float path for a single (4,) quaternion (the filters' hot path) does the batch
+    path's arithmetic: equal bit for bit, unnormalised inputs included, and orthonormal."""
+    Q = np.random.default_rng(7).normal(size=(500, 4))
+    batch = rotation_matrix(Q)
+    one = np.array([rotation_matrix(q) for q in Q])
+    assert np.array_equal(batch, one)
+    assert np.allclose(one @ np.swapaxes(one, 1, 2), np.eye(3), atol=1e-12)
