@@ -481,3 +481,22 @@ def test_samples_named_tuple():
     assert s.latest().tolist() == [2.0]
     with pytest.raises(MfiInputError, match="no sample"):
         Samples(np.empty(0), np.empty((0, 1))).latest()
+
+
+def test_montecarlo_with_sensors_on_local_workers_is_the_same_run(tmp_path):
+    """Sensed flights on two spawned processes (each chunk split into parts) write the same
+    flights, byte for byte, as one process flying them in order; the default is one worker
+    for a run too small to share (at least 4 flights a worker) and for a run without sensors."""
+    from mfi.experiments.montecarlo import MonteCarloSpec, default_workers, run_montecarlo
+
+    spec = MonteCarloSpec(n=6, seed=3, chunk=4, wingbeats=3, sensors="mocap",
+                          estimator="mocap-gyro")
+    run_montecarlo(spec, tmp_path / "one", workers=1)
+    run_montecarlo(spec, tmp_path / "two", workers=2)
+    one = (tmp_path / "one" / "flights.csv").read_bytes()
+    assert one == (tmp_path / "two" / "flights.csv").read_bytes()
+    assert len(one.splitlines()) == 7
+    assert default_workers(spec, 6) == 1
+    assert default_workers(MonteCarloSpec(n=400, seed=0), 400) == 1
+    with pytest.raises(MfiInputError, match="--workers"):
+        run_montecarlo(spec, tmp_path / "bad", workers=-1)

@@ -283,6 +283,10 @@ def montecarlo(preset: PresetOpt = "mfi",
                                                     "--out.")] = False,
                scheduler: Annotated[str | None, typer.Option(
                    "--scheduler", help="Dask scheduler address (tcp://host:port).")] = None,
+               workers: Annotated[int, typer.Option(
+                   help="Local processes for a run with sensors, whose flights fly one at a "
+                        "time (0: one per core, at least 4 flights each; the results do not "
+                        "depend on it).")] = 0,
                as_json: JsonOpt = False) -> None:
     """Recoveries from random initial conditions: success rate and basin of attraction."""
     from mfi.control.registry import CONTROLLERS
@@ -307,7 +311,7 @@ def montecarlo(preset: PresetOpt = "mfi",
     try:
         with _Progress("flights", enabled=sys.stderr.isatty()) as bar:
             res = run_montecarlo(spec, out, resume=resume, scheduler=scheduler, progress=bar,
-                                 fmt=fmt)
+                                 fmt=fmt, workers=workers)
     except KeyboardInterrupt:
         sys.stderr.write(f"mfi: interrupted; finished chunks are kept in {out}, continue with "
                          "--resume\n")

@@ -53,7 +53,8 @@ from mfi.model import default_model
 ATTITUDE_SAMPLINGS = ("euler", "uniform")
 
 __all__ = ["MonteCarloSpec", "draw_flight", "uniform_quaternion", "ATTITUDE_SAMPLINGS",
-           "run_chunk", "run_montecarlo", "run_lock", "COLUMNS"]
+           "run_chunk", "run_flights", "run_montecarlo", "default_workers", "run_lock",
+           "COLUMNS"]
 
 COLUMNS = ("flight", "x0_mm", "y0_mm", "z0_mm", "roll0_deg", "pitch0_deg", "yaw0_deg",
            "mass_scale", "ixx_scale", "iyy_scale", "izz_scale", "recovered",
@@ -240,13 +241,19 @@ def run_chunk(spec_json: str, c: int) -> list[list]:
 
     Takes the spec as JSON so that it can be shipped to a Dask worker as is.
     """
+    spec = MonteCarloSpec(**json.loads(spec_json))
+    return run_flights(spec_json, list(spec.chunk_range(c)))
+
+
+def run_flights(spec_json: str, idx: list[int]) -> list[list]:
+    """Fly the flights ``idx`` of the run (any subset: every flight's draws and noise streams
+    depend on its index only); returns their CSV rows in that order."""
     from mfi.body import euler_from_quat
     from mfi.experiments.hover import recovery_table
     from mfi.sim import simulate_batch
 
     spec = MonteCarloSpec(**json.loads(spec_json))
     ctl, model = _setup(spec)
-    idx = list(spec.chunk_range(c))
     draws = [draw_flight(spec, i) for i in idx]
     X0 = np.array([d[0] for d in draws])
     P = model.perturbed_packed(np.array([d[1] for d in draws]), np.array([d[2] for d in draws]))
@@ -401,7 +408,7 @@ Progress = Callable[[int, int], None]
 
 def run_montecarlo(spec: MonteCarloSpec, out_dir: str | Path, resume: bool = False,
                    scheduler: str | None = None, progress: Progress | None = None,
-                   fmt: str = "csv") -> dict:
+                   fmt: str = "csv", workers: int = 0) -> dict:
     """Run (or resume) a Monte Carlo study into ``out_dir``; returns the summary dict.
 
     Parameters
@@ -414,6 +421,10 @@ def run_montecarlo(spec: MonteCarloSpec, out_dir: str | Path, resume: bool = Fal
     fmt : str
         The table of all flights: ``"csv"`` (``flights.csv``) or ``"netcdf"``
         (``montecarlo.nc``, a Dataset over ``flight``: :func:`mfi.dataset.montecarlo_dataset`).
+    workers : int
+        Local processes for the flights of a sensed run, which fly one at a time through the
+        Python loop (0: :func:`default_workers`; 1: here, in order).  The flights and the files
+        are the same for any number.  Ignored with ``scheduler`` and without sensors.
 
     Raises
     ------
@@ -425,6 +436,9 @@ def run_montecarlo(spec: MonteCarloSpec, out_dir: str | Path, resume: bool = Fal
         raise MfiInputError("the output directory must not be empty; pass --out DIR")
     if scheduler:
         _check_scheduler(scheduler)
+    if not (isinstance(workers, int) and workers >= 0):
+        raise MfiInputError(f"--workers must be an integer >= 0 (0: one per core), got "
+                            f"{workers!r}")
     if fmt not in ("csv", "netcdf"):
         raise MfiInputError(f"--format must be one of csv, netcdf, got {fmt!r}")
     if fmt == "netcdf":
@@ -439,7 +453,9 @@ def run_montecarlo(spec: MonteCarloSpec, out_dir: str | Path, resume: bool = Fal
     try:
         with run_lock(out):
             todo, fresh = _prepare(spec, out, resume)
-            _run_chunks(spec, out, todo, client, progress)
+            n_todo = sum(len(spec.chunk_range(c)) for c in todo)
+            _run_chunks(spec, out, todo, client, progress,
+                        workers or default_workers(spec, n_todo))
             return _finish(spec, out, fmt)
     except Exception:
         if fresh and not any(_chunk_path(out, c).is_file() for c in range(spec.n_chunks)):
@@ -467,15 +483,16 @@ def _remove_run(out: Path, existed: bool) -> None:
         _remove_empty(out)
 
 
-def _run_chunks(spec: MonteCarloSpec, out: Path, todo: list[int], client, progress) -> None:
+def _run_chunks(spec: MonteCarloSpec, out: Path, todo: list[int], client, progress,
+                workers: int = 1) -> None:
     spec_json = json.dumps(asdict(spec))
     done = sum(len(spec.chunk_range(c)) for c in range(spec.n_chunks) if c not in todo)
 
-    def store(c: int, rows: list[list]) -> None:
+    def store(c: int, rows: list[list], report: bool = True) -> None:
         nonlocal done
         write_csv_atomic(_chunk_path(out, c), COLUMNS, rows)
         done += len(rows)
-        if progress:
+        if progress and report:
             progress(done, spec.n)
 
     if progress:
@@ -486,9 +503,59 @@ def _run_chunks(spec: MonteCarloSpec, out: Path, todo: list[int], client, progre
         futures = {client.submit(run_chunk, spec_json, c, pure=False): c for c in todo}
         for fut in as_completed(futures):
             store(futures[fut], fut.result())
+    elif spec.sensed and workers > 1:
+        base = done  # the pool reports each part as it comes back, before its chunk is stored
+        _run_sensed_pool(spec, spec_json, todo, workers, lambda c, rows: store(c, rows, False),
+                         lambda k: progress(base + k, spec.n) if progress else None)
     else:
         for c in todo:
             store(c, run_chunk(spec_json, c))
+
+
+def default_workers(spec: MonteCarloSpec, n_flights: int) -> int:
+    """Local processes for a sensed run (``--workers 0``): the cores, but at least 4 flights
+    each (a worker's start, importing and building the filter, costs seconds); 1 for a run
+    without sensors, whose compiled batch already uses every core."""
+    if not spec.sensed:
+        return 1
+    return max(1, min(os.cpu_count() or 1, n_flights // 4))
+
+
+def _run_sensed_pool(spec, spec_json: str, todo: list[int], workers: int, store,
+                     partial) -> None:
+    """The sensed flights of the chunks ``todo`` on ``workers`` local processes (spawned:
+    forking a process that has started numba's threads can deadlock), each chunk's flights
+    split into contiguous parts; a chunk is stored when all its parts are back, in order.  An
+    interrupt or an error terminates the workers (``Pool.__exit__``)."""
+    import multiprocessing
+
+    tasks = []
+    for c in todo:
+        idx = list(spec.chunk_range(c))
+        size = -(-len(idx) // workers)
+        tasks += [(spec_json, c, j, idx[j:j + size]) for j in range(0, len(idx), size)]
+    got = {c: {} for c in todo}
+    flown = 0
+    with multiprocessing.get_context("spawn").Pool(workers, initializer=_ignore_interrupt) as pool:
+        for c, j, rows in pool.imap_unordered(_flights_part, tasks):
+            got[c][j] = rows
+            flown += len(rows)
+            partial(flown)
+            if sum(len(r) for r in got[c].values()) == len(spec.chunk_range(c)):
+                store(c, [row for k in sorted(got[c]) for row in got[c][k]])
+
+
+def _ignore_interrupt() -> None:
+    """A worker leaves Ctrl-C to the parent, which terminates it (no traceback per worker)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _flights_part(task: tuple) -> tuple:
+    """``(chunk, offset, rows)`` of one part ``(spec_json, chunk, offset, flights)``."""
+    spec_json, c, j, idx = task
+    return c, j, run_flights(spec_json, idx)
 
 
 def _dask_client(address: str):
