@@ -525,14 +525,15 @@ def _run_sensed_pool(spec, spec_json: str, todo: list[int], workers: int, store,
                      partial) -> None:
     """The sensed flights of the chunks ``todo`` on ``workers`` local processes (spawned:
     forking a process that has started numba's threads can deadlock), each chunk's flights
-    split into contiguous parts; a chunk is stored when all its parts are back, in order.  An
-    interrupt or an error terminates the workers (``Pool.__exit__``)."""
+    split into contiguous parts of at most 4 (the workers share the flights evenly and the
+    progress moves); a chunk is stored when all its parts are back, in order.  An interrupt or
+    an error terminates the workers (``Pool.__exit__``)."""
     import multiprocessing
 
     tasks = []
     for c in todo:
         idx = list(spec.chunk_range(c))
-        size = -(-len(idx) // workers)
+        size = max(1, min(-(-len(idx) // workers), 4))
         tasks += [(spec_json, c, j, idx[j:j + size]) for j in range(0, len(idx), size)]
     got = {c: {} for c in todo}
     flown = 0
