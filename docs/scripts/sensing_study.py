@@ -34,7 +34,7 @@ from mfi.experiments.hover import PAPER_ATTITUDE_DEG, PAPER_POSITION_MM, recover
 from mfi.experiments.montecarlo import MonteCarloSpec, draw_flight
 from mfi.model import default_model
 from mfi.sensing.estimators import ESTIMATORS
-from mfi.sensing.metrics import estimation_error, velocity_recovery_table
+from mfi.sensing.metrics import estimation_error, recovery_criterion, velocity_recovery_table
 from mfi.sensing.process import quat_log
 from mfi.sensing.suites import get_suite
 from mfi.sim import simulate, simulate_batch
@@ -53,7 +53,7 @@ def setup():
 
 def ctl_for(ctls, suite, name=None):
     """The controller ``name``, or the suite's default (``mfi hover`` without --controller)."""
-    return ctls[name or default_controller(None if suite.ideal else suite.sensors)]
+    return ctls[name or default_controller(suite.sensors)]
 
 
 def paper_start() -> np.ndarray:
@@ -115,10 +115,6 @@ def success(r: dict, criterion: str) -> bool:
     return r.get(key, -1) >= 0
 
 
-def criterion_of(suite_name: str) -> str:
-    return "attitude-velocity" if suite_name.startswith("onboard") else "position-attitude"
-
-
 def part_scenario(ctls, model) -> dict:
     rows = []
     x0 = paper_start()
@@ -147,7 +143,7 @@ def _starts(n: int) -> list[np.ndarray]:
 
 def basin(ctl, model, suite, est, n, label, crit=None) -> dict:
     X0 = _starts(n)
-    crit = crit or criterion_of(suite.name)
+    crit = crit or recovery_criterion(suite.sensors)
     t = time.time()
     if suite.ideal:
         b = simulate_batch(model, np.array(X0), controller=ctl, n_wingbeats=WINGBEATS)

@@ -213,9 +213,7 @@ def _controller(controller: str | None, suite) -> str:
     """``--controller``, or the default for the suite when none is named."""
     from mfi.control.registry import default_controller
 
-    if controller is not None:
-        return controller
-    return default_controller(None if suite.ideal else suite.sensors)
+    return controller if controller is not None else default_controller(suite.sensors)
 
 
 def _suite(sensors: str, estimator: str | None):

@@ -73,9 +73,7 @@ def default_controller(sensors) -> str:
     """
     from mfi.sensing.metrics import absolute_position
 
-    if sensors is None or absolute_position(sensors):
-        return DEFAULT_CONTROLLER
-    return DEFAULT_CONTROLLER_NO_POSITION
+    return DEFAULT_CONTROLLER if absolute_position(sensors) else DEFAULT_CONTROLLER_NO_POSITION
 
 
 def build_controller(name: str, model: Model, rho: float = RHO_FREQUENCY, progress=None,

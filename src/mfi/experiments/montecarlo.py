@@ -124,8 +124,7 @@ class MonteCarloSpec:
             if self.estimator is None:
                 object.__setattr__(self, "estimator", suite.default_estimator())
             if self.controller is None:
-                object.__setattr__(self, "controller",
-                                   default_controller(None if suite.ideal else suite.sensors))
+                object.__setattr__(self, "controller", default_controller(suite.sensors))
 
     @property
     def sensed(self) -> bool:
@@ -574,12 +573,12 @@ def _dask_client(address: str):
 
 def _sensing_summary(spec: MonteCarloSpec) -> dict:
     """Suite, estimator and the recovery criterion the run's ``recovered`` column means."""
-    from mfi.sensing.metrics import CRITERIA, absolute_position
+    from mfi.sensing.metrics import recovery_criterion
     from mfi.sensing.suites import get_suite
 
     sensors = get_suite(spec.sensors).sensors if spec.sensed else None
     return {"suite": spec.sensors, "estimator": spec.estimator,
-            "recovery_criterion": CRITERIA[0] if absolute_position(sensors) else CRITERIA[1]}
+            "recovery_criterion": recovery_criterion(sensors)}
 
 
 def _finish(spec: MonteCarloSpec, out: Path, fmt: str = "csv") -> dict:

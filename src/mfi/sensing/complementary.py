@@ -149,8 +149,10 @@ class _CF:
         self.x, self.b, self.last = e.xbar.copy(), e.bias.copy(), dict(e.last)
         self.a_b = np.zeros(2) if e.accel_bias is None else e.accel_bias.copy()
         self.t, self.t_wb, self.t_start = e.t_s, e.t_s, e.t_start
-        # full states (the smooth state is re-based at every boundary; the full one is not)
-        self.history = list(e.history) + [(e.t_s, self._full(e.t_s))]
+        # full states (the smooth state is re-based at every boundary; the full one is not),
+        # kept only where a delayed sample will look them up
+        self.delayed = any(c.latency_s > 0.0 for c in cf.channels)
+        self.history = list(e.history) + ([(e.t_s, self._full(e.t_s))] if self.delayed else [])
 
     def _full(self, t: float) -> np.ndarray:
         return self.proc.compose(self.x, 0.0, dev=self.dev(t))
@@ -193,7 +195,8 @@ class _CF:
         x[10:13] += (wr[3:6] - np.cross(x[10:13], Iw * x[10:13])) / Iw * dt
         x[6:10] = q / np.linalg.norm(q)
         self.t = t
-        self.history.append((t, self._full(t)))
+        if self.delayed:
+            self.history.append((t, self._full(t)))
 
     def _correct_attitude(self, w_mes: np.ndarray, dt: float) -> None:
         cf = self.cf

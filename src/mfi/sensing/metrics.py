@@ -30,7 +30,7 @@ from mfi.sensing.ideal import IdealStateSensor, NoisyStateSensor
 from mfi.sensing.sensors import MotionCapture
 
 __all__ = ["RECOVERY_SPEED_MMPS", "estimation_error", "absolute_position",
-           "velocity_recovery_table", "CRITERIA"]
+           "recovery_criterion", "velocity_recovery_table", "CRITERIA"]
 
 RECOVERY_SPEED_MMPS = 10.0
 
@@ -46,6 +46,12 @@ def absolute_position(sensors) -> bool:
         return True
     return any(isinstance(s, MotionCapture | IdealStateSensor | NoisyStateSensor)
                for s in sensors)
+
+
+def recovery_criterion(sensors) -> str:
+    """The name in :data:`CRITERIA` that applies to flights on these sensors (None: the true
+    state): position and attitude with absolute position, else attitude and velocity."""
+    return CRITERIA[0] if absolute_position(sensors) else CRITERIA[1]
 
 
 def estimation_error(states: np.ndarray, estimates: np.ndarray) -> dict:
@@ -137,15 +143,14 @@ def hover_sensing_report(rec, sensing, metrics):
     """
     from dataclasses import replace
 
-    report = {**sensing.to_json(), "recovery_criterion": CRITERIA[0]}
+    report = {**sensing.to_json(), "recovery_criterion": recovery_criterion(sensing.sensors)}
     if rec.estimates is not None:
         report["estimation_error"] = estimation_error(rec.states, rec.estimates)
     if absolute_position(sensing.sensors):
         return metrics, report
     t = velocity_recovery_table(rec.states[None], rec.t_s[None], np.array([rec.status.ok]))
     k = int(t["recovered_at"][0])
-    report |= {"recovery_criterion": CRITERIA[1],
-               "recovery_speed_mmps": RECOVERY_SPEED_MMPS,
+    report |= {"recovery_speed_mmps": RECOVERY_SPEED_MMPS,
                "drift": {n: _finite(t[n][0]) for n in ("final_speed_mmps", "drift_mmps",
                                                        "final_horizontal_mm",
                                                        "final_altitude_mm")}}
