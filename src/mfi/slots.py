@@ -1,9 +1,19 @@
-"""Slots of the packed model vector :attr:`mfi.model.Model.packed` read by the kernels.
+"""Named slots and slices: of the body state ``x`` and of the packed model vector
+:attr:`mfi.model.Model.packed` read by the kernels.
 
-Kernels read ``P[I_MASS]``, never ``P[0]``; numba folds these module constants into the compiled
-code, so the names cost nothing.  This module imports nothing, so that every kernel module can
-use it.
+Code reads ``x[QUAT]`` and ``P[I_MASS]``, never ``x[6:10]`` or ``P[0]``; numba folds these
+module constants (slices included) into the compiled code, so the names cost nothing.  This
+module imports nothing, so that every module can use it.
 """
+
+# the body state x (13,) = (p_W, v_W, q, omega_B)  (docs/spec.md section 1)
+POS = slice(0, 3)      # position of the centre of mass in W [m]
+VEL = slice(3, 6)      # velocity in W [m/s]
+QUAT = slice(6, 10)    # attitude quaternion (w, x, y, z), B to W [1]
+OMEGA = slice(10, 13)  # body rates in B [rad/s]
+N_STATE = 13
+# first index of each block, for single elements: x[VEL0 + 2] is the vertical velocity
+POS0, VEL0, QUAT0, OMEGA0 = POS.start, VEL.start, QUAT.start, OMEGA.start
 
 I_MASS = 0                      # body mass [kg]
 I_IXX, I_IYY, I_IZZ = 1, 2, 3   # principal inertia [kg m^2]
