@@ -52,43 +52,133 @@ def test_version_is_the_one_pyproject_declares():
     assert mfi.__version__ == declared
 
 
-def test_kernel_hash_covers_what_the_kernels_import(tmp_path):
+def _copy(tmp_path) -> Path:
     copy = tmp_path / "mfi"
     shutil.copytree(PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
-    names = {p.relative_to(copy).as_posix() for p in codehash.kernel_sources(copy)}
-    # the kernels, and modules they only reach through imports (constants, jitted helpers)
-    assert {"sim/kernel.py", "aero/kernels.py", "control/laws.py", "slots.py", "body.py"} <= names
-    assert "cli/flight.py" not in names and "plotting.py" not in names
+    return copy
+
+
+def _changes_kernel_hash(copy: Path, rel: str) -> bool:
+    """Whether appending a comment to ``rel`` changes the kernel hash of ``copy``."""
+    p = copy / rel
+    text = p.read_bytes()
     base = codehash.kernel_hash(copy)
-    for rel, changes in (("slots.py", True), ("body.py", True), ("cli/flight.py", False),
-                         ("plotting.py", False)):
-        p = copy / rel
-        text = p.read_bytes()
-        p.write_bytes(text + b"\n")
-        assert (codehash.kernel_hash(copy) != base) is changes, rel
-        p.write_bytes(text)
+    p.write_bytes(text + b"\n# an edit\n")
+    changed = codehash.kernel_hash(copy) != base
+    p.write_bytes(text)
     assert codehash.kernel_hash(copy) == base
-    # a module becomes part of the key once a kernel module imports it at import time; a
-    # lazy import inside a Python function cannot reach a kernel
-    (copy / "extra_constants.py").write_text("K = 1\n")
-    assert codehash.kernel_hash(copy) == base
-    laws = copy / "control" / "laws.py"
-    text = laws.read_text()
-    laws.write_text(text + "\n\ndef _lazy():\n    from mfi.extra_constants import K  # noqa\n")
-    lazy = codehash.kernel_hash(copy)
-    (copy / "extra_constants.py").write_text("K = 3\n")
-    assert codehash.kernel_hash(copy) == lazy
-    laws.write_text(text)
-    laws.write_text(laws.read_text() + "\nfrom mfi.extra_constants import K  # noqa\n")
-    with_import = codehash.kernel_hash(copy)
-    assert with_import != base
-    (copy / "extra_constants.py").write_text("K = 2\n")
-    assert codehash.kernel_hash(copy) != with_import
+    return changed
+
+
+def test_kernel_sources_are_what_compiled_code_reaches(tmp_path):
+    copy = _copy(tmp_path)
+    names = {p.relative_to(copy).as_posix() for p in codehash.kernel_sources(copy)}
+    # the kernels, the compiled helpers and constants they use, the dispatch, the decorator
+    assert {"sim/kernel.py", "aero/kernels.py", "control/laws.py", "control/lqr.py", "slots.py",
+            "body.py", "dispatch.py", "jit.py", "kinematics/__init__.py"} <= names
+    # modules that only the Python side imports (issue 21: all of these were in the key)
+    for rel in ("morphology.py", "identify.py", "sim/flight.py", "sim/record.py",
+                "experiments/bench.py", "plotting.py", "animation.py", "codehash.py",
+                "kernel_reach.py", "__init__.py"):
+        assert rel not in names, rel
+    assert not any(n.startswith(("cli/", "sensing/", "experiments/")) for n in names), names
+    assert len(names) < len(list(copy.rglob("*.py"))) // 2
+
+
+def test_kernel_hash_changes_with_what_kernels_reach_only(tmp_path):
+    copy = _copy(tmp_path)
+    sensing = sorted(p.relative_to(copy).as_posix() for p in (copy / "sensing").glob("*.py"))
+    assert len(sensing) > 3
+    for rel in ["morphology.py", "cli/flight.py", "plotting.py", *sensing]:
+        assert not _changes_kernel_hash(copy, rel), rel
+    # a compiled function's module, a constant a kernel uses, the law registry the dispatch is
+    # built from, a law it reaches
+    for rel in ("body.py", "slots.py", "control/laws.py", "control/lqr.py", "dispatch.py"):
+        assert _changes_kernel_hash(copy, rel), rel
+
+
+def _package(root: Path, files: dict[str, str]) -> Path:
+    root.mkdir()
+    for rel, text in {"__init__.py": "", **files}.items():
+        (root / rel).write_text(text)
+    return root
+
+
+def _reached(root: Path) -> set[str]:
+    return {p.relative_to(root).as_posix() for p in codehash.kernel_sources(root)}
+
+
+def test_a_small_package_gives_exactly_what_its_kernel_reaches(tmp_path):
+    pkg = _package(tmp_path / "pkg", {
+        "a.py": "from numba import njit\n\nfrom pkg.b import inner\n\n\n"
+                "@njit(cache=True)\ndef outer(x):\n    return inner(x) + 1.0\n",
+        "b.py": "import numba\n\n\n@numba.njit(cache=True)\ndef inner(x):\n    return 2.0 * x\n",
+        "unrelated.py": "def helper(x):\n    return x\n",
+    })
+    assert _reached(pkg) == {"a.py", "b.py"}
+    # a name imported but never used by compiled code, and a lazy import, add nothing
+    (pkg / "a.py").write_text((pkg / "a.py").read_text() + "from pkg.unrelated import helper\n"
+                              "\n\ndef lazy():\n    from pkg.unrelated import helper\n")
+    assert _reached(pkg) == {"a.py", "b.py"}
+    (pkg / "a.py").write_text((pkg / "a.py").read_text().replace(
+        "return inner(x) + 1.0", "return inner(x) + SHIFT") + "SHIFT = helper(1.0)\n")
+    assert _reached(pkg) == {"a.py", "b.py", "unrelated.py"}  # a constant's defining code
+
+
+def test_registries_dispatches_and_re_exports_are_followed(tmp_path):
+    pkg = _package(tmp_path / "pkg", {
+        "jit.py": "from numba import njit\n",
+        "slots.py": "N = 13\n",
+        "model.py": "from pkg.slots import N  # re-exported\n\nDEFAULT = object()\n",
+        "gains.py": "GAIN = 2.0\nOTHER = 3.0\n",
+        "registry.py": "class Registry:\n    def __init__(self):\n        self.parts = []\n\n"
+                       "    def add(self, part):\n        self.parts.append(part)\n\n"
+                       "    def values(self):\n        return list(self.parts)\n",
+        "factory.py": "from pkg.jit import njit\n\n\ndef chain(parts):\n    first = parts[0]\n\n"
+                      "    @njit(cache=True)\n    def dispatch(code, x):\n"
+                      "        return first(x)\n\n    return dispatch\n",
+        "law_a.py": "from pkg import gains\nfrom pkg.jit import njit\n\n\n@njit(cache=True)\n"
+                    "def law(x):\n    return gains.GAIN * x\n",
+        "laws.py": "from pkg.factory import chain\nfrom pkg.law_a import law\n"
+                   "from pkg.registry import Registry\n\nLAWS = Registry()\nLAWS.add(law)\n"
+                   "update = chain(LAWS.values())\n",
+        "kernel.py": "import math\n\nfrom pkg.jit import njit\nfrom pkg.laws import update\n"
+                     "from pkg.model import N\n\n\n@njit(cache=True)\ndef fly(x):\n"
+                     "    return update(0, x) + N + math.pi\n",
+        "cli.py": "from pkg.kernel import fly\nfrom pkg.model import DEFAULT\n\n\n"
+                  "def main():\n    return fly(1.0), DEFAULT\n",
+    })
+    assert _reached(pkg) == {"jit.py", "slots.py", "model.py", "gains.py", "registry.py",
+                             "factory.py", "law_a.py", "laws.py", "kernel.py"}
+    # what fills a registry is followed: a value added to LAWS joins the key
+    laws = pkg / "laws.py"
+    (pkg / "limits.py").write_text("LIMIT = 1.0\n")
+    laws.write_text(laws.read_text().replace("LAWS.add(law)\n", "LAWS.add(law)\nLAWS.add(LIMIT)\n")
+                    + "from pkg.limits import LIMIT\n")
+    assert "limits.py" in _reached(pkg)
+    # ... also through a function that adds to it (``register(lqr.LAW)``), here or imported
+    text = laws.read_text().replace("LAWS.add(LIMIT)\n", "register(LIMIT)\n")
+    laws.write_text(text + "\n\ndef register(part):\n    LAWS.add(part)\n")
+    assert "limits.py" in _reached(pkg)
+    laws.write_text(text + "\n\ndef register(part):\n    print(part)\n")  # fills nothing
+    assert "limits.py" not in _reached(pkg)
+    (pkg / "registry.py").write_text((pkg / "registry.py").read_text()
+                                     + "\n\nLAWS = Registry()\n\n\ndef register(part):\n"
+                                       "    LAWS.add(part)\n")
+    laws.write_text(text.replace("from pkg.registry import Registry\n",
+                                 "from pkg.registry import LAWS, register\n")
+                    .replace("LAWS = Registry()\n", ""))
+    assert "limits.py" in _reached(pkg)
+    # a kernel that no longer calls the dispatch leaves the registry and its filling out
+    kernel = pkg / "kernel.py"
+    kernel.write_text(kernel.read_text().replace("update(0, x) + ", ""))
+    assert _reached(pkg) == {"jit.py", "slots.py", "model.py", "gains.py", "factory.py",
+                             "law_a.py", "kernel.py"}
 
 
 _KERNEL = """
 import os, sys
-import mfi  # configures numba's cache before numba is imported
+import mfi.jit  # configures numba's cache (as every kernel module does on import)
 import numba
 from mfi import codehash
 sys.path.insert(0, sys.argv[1])

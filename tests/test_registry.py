@@ -43,7 +43,7 @@ def _none(x, u):
 
 
 def test_the_compiled_dispatch_calls_the_part_with_the_code():
-    d = compiled_dispatch((_plus, _times), _none)
+    d = compiled_dispatch((_plus, _times), _none, name="test", arity=2)
     u = np.zeros(1)
     assert d(0, 3.0, u) == 1 and u[0] == 4.0
     assert d(1, 3.0, u) == 2 and u[0] == 6.0

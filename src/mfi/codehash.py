@@ -3,25 +3,28 @@
 ``code_version()`` is part of every on-disk key (identified models, Monte Carlo manifests), so an
 edit to any module, preset or kernel invalidates them.  The compiled kernels are cached by numba
 in ``<numba cache>/<kernel hash>``, where ``<numba cache>`` is ``$MFI_NUMBA_CACHE_DIR`` or
-``~/.cache/mfi/numba`` and the kernel hash covers every module that uses numba and every package
-module those import, directly or not (:func:`kernel_sources`): numba itself only checks the file
-that defines a function, not the files it calls into or whose globals it freezes as constants, so
-without this a changed source could load a stale compiled kernel.  An edit to a module no kernel
-can see (the CLI, the experiments, plotting) keeps the compiled kernels.  Old hash directories
-are left behind; delete ``~/.cache/mfi/numba`` to reclaim the space.
+``~/.cache/mfi/numba`` and the kernel hash covers the modules the compiled code can reach
+(:func:`kernel_sources`: the modules that define compiled functions, and those that bind the
+constants, compiled functions and registries they use, followed by name): numba itself only
+checks the file that defines a function, not the files it calls into or whose globals it freezes
+as constants, so without this a changed source could load a stale compiled kernel.  An edit to a
+module no kernel can reach (the preset parser, the CLI, the sensors, the experiments, plotting)
+keeps the compiled kernels.  Old hash directories are left behind; delete ``~/.cache/mfi/numba``
+to reclaim the space.
 
-A cache directory that cannot be written (a file in its place, a read-only folder) is noticed
-when the package is imported: one warning line on stderr names the variable, and the kernels
-are cached in a folder under the system's temporary directory instead.  numba itself would
-silently fall back to ``__pycache__`` beside the installed sources.
+Nothing here runs at import.  :func:`configure_numba_cache` runs once, when :mod:`mfi.jit` (where
+every kernel module takes its decorator) is first imported, before the first kernel is
+decorated.  A cache directory that cannot be written (a file in its place, a read-only folder) is
+noticed then: one warning line on stderr names the variable, and the kernels are cached in a
+folder under the system's temporary directory instead.  numba itself would silently fall back to
+``__pycache__`` beside the installed sources.
 
-This module imports nothing of the package but :mod:`mfi._version` (which imports nothing), so
-that ``mfi/__init__.py`` can set numba's cache directory before any kernel is compiled.
+This module imports nothing of the package but :mod:`mfi._version` and :mod:`mfi.kernel_reach`
+(which import nothing of it), so that :mod:`mfi.jit` can use it before any kernel is compiled.
 """
 
 from __future__ import annotations
 
-import ast
 import hashlib
 import os
 import sys
@@ -30,6 +33,7 @@ from functools import cache
 from pathlib import Path
 
 from mfi._version import __version__
+from mfi.kernel_reach import reachable_sources
 
 __all__ = ["source_hash", "kernel_sources", "kernel_hash", "code_version", "numba_cache_dir",
            "configure_numba_cache", "kernels_cold", "usable_dir", "fallback_dir"]
@@ -58,59 +62,10 @@ def source_hash(root: str | Path | None = None) -> str:
     return _digest(root, _sources(root))
 
 
-def _module_file(root: Path, dotted: str) -> Path | None:
-    """The file of package module ``mfi.a.b`` under ``root`` (a module or a package)."""
-    parts = dotted.split(".")[1:]
-    for p in (root.joinpath(*parts).with_suffix(".py"), root.joinpath(*parts, "__init__.py")):
-        if parts and p.is_file():
-            return p
-    return root / "__init__.py" if not parts else None
-
-
-def _module_level(tree: ast.Module):
-    """Nodes run at import time: everything outside function bodies."""
-    todo = list(tree.body)
-    while todo:
-        node = todo.pop()
-        yield node
-        if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda):
-            todo.extend(ast.iter_child_nodes(node))
-
-
-def _imports(root: Path, path: Path) -> set[Path]:
-    """Package modules that ``path`` imports at import time.
-
-    Imports inside functions are left out: a compiled kernel sees module globals only, and a
-    lazy import in a Python function (the NetCDF writer a record offers, say) cannot reach it.
-    """
-    out = set()
-    for node in _module_level(ast.parse(path.read_bytes())):
-        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
-        elif isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
-        else:
-            continue
-        for name in names:
-            if name == "mfi" or name.startswith("mfi."):
-                f = _module_file(root, name)
-                if f is not None:
-                    out.add(f)
-    return out
-
-
 def kernel_sources(root: str | Path | None = None) -> list[Path]:
-    """Modules that use numba and every package module they import, transitively (sorted)."""
-    root = _PACKAGE if root is None else Path(root)
-    py = [p for p in _sources(root) if p.suffix == ".py"]
-    seen = {p for p in py if p.name not in ("codehash.py",)
-            and any(w in p.read_text() for w in ("import numba", "from numba"))}
-    todo = list(seen)
-    while todo:
-        for f in _imports(root, todo.pop()) - seen:
-            seen.add(f)
-            todo.append(f)
-    return sorted(seen)
+    """The modules the compiled kernels can reach (sorted), from the package's compiled
+    functions through the names they use (:func:`mfi.kernel_reach.reachable_sources`)."""
+    return reachable_sources(_PACKAGE if root is None else Path(root))
 
 
 def kernel_hash(root: str | Path | None = None) -> str:
@@ -167,13 +122,15 @@ def numba_cache_dir() -> Path:
 
 
 def configure_numba_cache() -> Path:
-    """Point numba's cache at :func:`numba_cache_dir` (before any kernel is decorated).
+    """Point numba's cache at :func:`numba_cache_dir` (before any kernel is decorated); once.
 
-    An unusable directory is replaced by :func:`fallback_dir` with a one-line warning on
-    stderr; numba is only imported here if something imported it already (it reads
-    ``NUMBA_CACHE_DIR`` when it is first imported), which keeps ``import mfi`` light.
+    Sets ``NUMBA_CACHE_DIR`` (and numba's loaded configuration) and returns the directory; a
+    second call returns the first one's.  An unusable directory is replaced by
+    :func:`fallback_dir` with a one-line warning on stderr.  :mod:`mfi.jit` calls it.
     """
     global _configured
+    if _configured is not None:
+        return _configured
     base, how = _requested_numba_dir()
     d = base / kernel_hash()[:12]
     why = usable_dir(d)
@@ -193,6 +150,10 @@ def configure_numba_cache() -> Path:
 
 
 def kernels_cold() -> bool:
-    """True if no compiled kernel of this source tree is cached yet (the first run)."""
-    d = _configured
-    return d is not None and not (d.is_dir() and any(d.rglob("*.nbi")))
+    """True if no compiled kernel of this source tree is cached yet (the first run).
+
+    Configures the cache (:func:`configure_numba_cache`) if no kernel module did yet: the
+    caller is about to run kernels.
+    """
+    d = configure_numba_cache()
+    return not (d.is_dir() and any(d.rglob("*.nbi")))

@@ -4,55 +4,77 @@ numba cannot cache a kernel that takes a function as an argument, nor call throu
 functions, so a kernel that must run "part number ``code``" (a controller law, a kinematics
 family) calls one compiled function that compares the code with each registered part in turn.
 :func:`compiled_dispatch` builds that function from the registry, as a chain of small compiled
-closures, one per entry; each closes over its code and its part, which numba freezes as
-constants, so the chain compiles to the same comparisons a hand-written ``if``/``elif`` would
-and is cached like any kernel.  A new entry in the registry is a new link; nothing is edited
-by hand.
+functions, one per entry; each holds its code and its part as constants, and numba inlines the
+links into the kernel that calls the chain, so the chain compiles to the comparisons a
+hand-written ``if``/``elif`` would (a chain of calls instead costs some 25 ns a link at every
+force evaluation, about 10 % of a flight).  A new entry in the registry is a new link; nothing
+is edited by hand.
+
+The links are compiled where a kernel is, and cached with it; they are not cached on their own
+(numba's cache key of a function built at run time holds its parts' per-process identities,
+so such an entry would never be found again).  Each link has its own name,
+``<name>_<code>``: numba names compiled functions after their Python names, and two links of
+one name could be confused by the linker when one kernel is loaded from the cache and another
+link compiled in the same process.
 """
 
 from __future__ import annotations
 
-from numba import njit
+from mfi.jit import njit
 
 __all__ = ["compiled_dispatch"]
 
-
-def _last(fallback):
-    @njit(cache=True)
-    def dispatch(code, *args):
-        return fallback(*args)
-
-    return dispatch
-
-
-def _link(code, part, rest):
-    @njit(cache=True)
-    def dispatch(c, *args):
-        if c == code:
-            return part(*args)
-        return rest(c, *args)
-
-    return dispatch
+# a link written out for a fixed number of arguments, which numba inlines (it inlines no
+# function with *args): ``c`` is the code the caller asks for
+_LINK = """
+def {fn}(c, {args}):
+    if c == code:
+        return part({args})
+    return rest(c, {args})
+"""
+_LAST = """
+def {fn}(c, {args}):
+    return fallback({args})
+"""
 
 
-def compiled_dispatch(parts, fallback):
-    """A compiled ``dispatch(code, *args)`` that returns ``parts[code](*args)``.
+def _compiled(template: str, fn: str, arity: int, constants: dict):
+    """The function of ``template`` named ``fn`` with ``arity`` arguments, compiled inlined;
+    ``constants`` are its globals (numba freezes them)."""
+    args = ", ".join(f"a{i}" for i in range(arity))
+    space = dict(constants)
+    exec(compile(template.format(fn=fn, args=args), f"<mfi.dispatch {fn}>", "exec"), space)
+    return njit(inline="always")(space[fn])
+
+
+def compiled_dispatch(parts, fallback, *, name: str, arity: int, codes=None):
+    """A compiled ``dispatch(code, a0, ..., a{arity-1})`` that returns ``parts[i](a0, ...)`` for
+    ``code == codes[i]``, and ``fallback(a0, ...)`` for any other code.
 
     Parameters
     ----------
     parts : sequence of numba dispatchers
-        The compiled parts in code order (:meth:`mfi.registry.Registry.values` of compiled
-        entries); all take the same arguments and return the same type.
+        The compiled parts (:meth:`mfi.registry.Registry.values` of compiled entries), all with
+        the same arguments and the same return type.
     fallback : numba dispatcher
-        Called with the same arguments for a code that no part has (it typically writes NaN, so
-        the flight ends as invalid).
+        Called for a code that no part has (it typically writes NaN, so the flight ends as
+        invalid).
+    name : str
+        Prefix of the links' names, unique to this chain (``"law"``, ``"wing6"``).
+    arity : int
+        Number of arguments of the parts.
+    codes : sequence of int, optional
+        The code of each part (default: its position, the registry's code).
 
     Returns
     -------
     numba dispatcher
-        ``dispatch(code, *args)``.
+        ``dispatch(code, *args)``, compiled into (and cached with) the kernel that calls it.
     """
-    d = _last(fallback)
-    for code in range(len(parts) - 1, -1, -1):
-        d = _link(code, parts[code], d)
+    codes = range(len(parts)) if codes is None else list(codes)
+    if len(codes) != len(parts) or len(set(codes)) != len(codes):
+        raise ValueError(f"dispatch {name!r}: one distinct code per part, got {list(codes)}")
+    d = _compiled(_LAST, f"{name}_fallback", arity, {"fallback": fallback})
+    for code, part in reversed(list(zip(codes, parts, strict=True))):
+        d = _compiled(_LINK, f"{name}_{code}", arity, {"code": code, "part": part, "rest": d})
     return d
