@@ -6,7 +6,7 @@ from mfi.model import default_model
 
 @pytest.fixture(scope="session")
 def model():
-    """The reference model of MODEL.md (preset mfi, all terms on, default numerics)."""
+    """The reference model of docs/spec.md (preset mfi, all terms on, default numerics)."""
     return default_model()
 
 

@@ -67,7 +67,7 @@ def test_attitude_passes_through_pitch_90_degrees_without_gimbal_lock(vacuum):
 def test_euler_roundtrip_and_convention():
     for rpy in [(0.3, -0.2, 1.0), (-1.0, 0.7, -2.5), (0.0, 0.0, 0.0)]:
         np.testing.assert_allclose(euler_from_quat(quat_from_euler(*rpy)), rpy, atol=1e-12)
-    # positive pitch tilts the nose down and z_b forward (MODEL.md section 1)
+    # positive pitch tilts the nose down and z_b forward (docs/spec.md section 1)
     R = rotation_matrix(quat_from_euler(0.0, 0.3, 0.0))
     assert R[2, 0] < 0 and R[0, 2] > 0
 

@@ -5,15 +5,18 @@ visible."""
 
 from types import SimpleNamespace
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from mfi import plotting
 from mfi.body import hover_state
 
 
 def _close(fig):
-    plotting.plt.close(fig)
+    """A figure of mfi.plotting is not pyplot's: none is left open, nothing to close."""
+    assert isinstance(fig.canvas, FigureCanvasAgg) and not plt.get_fignums()
 
 
 def test_break_wraps_puts_a_gap_at_each_wrap_only():

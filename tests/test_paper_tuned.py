@@ -11,10 +11,7 @@ from mfi.body import hover_state
 from mfi.cache import lift_maximum, resolve_lift_maximum
 from mfi.control.linear import discretize_zoh, paper_models
 from mfi.control.paper_tuned import (
-    D_K1,
-    D_K2,
-    D_K3,
-    D_K4,
+    LAYOUT,
     TUNED_POLES_S,
     TUNED_ROLL_INVERSE,
     pole_parameters,
@@ -104,9 +101,9 @@ def test_roll_map_of_the_variant_is_odd_and_monotone(built):
 def test_gains_are_pole_placement_on_the_siso_models(model, built, inv):
     ctl, m, f0 = built[inv]
     T0 = 1.0 / f0
-    d = ctl.law.data
-    flown = {"S1": d[D_K1:D_K1 + 4], "S2": d[D_K2:D_K2 + 4], "S3": d[D_K3:D_K3 + 2],
-             "S4": d[D_K4:D_K4 + 2]}
+    d, at = ctl.law.data, LAYOUT.at
+    flown = {"S1": d[at.K1:at.K1 + 4], "S2": d[at.K2:at.K2 + 4], "S3": d[at.K3:at.K3 + 2],
+             "S4": d[at.K4:at.K4 + 2]}
     for name, mdl in paper_models(m.g, m.preset.body.inertia, ctl.rho).items():
         Ad, bd = discretize_zoh(mdl.A, mdl.b, T0)
         eig = np.sort_complex(np.linalg.eigvals(Ad - bd @ flown[name][None, :]))

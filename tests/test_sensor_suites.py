@@ -62,7 +62,7 @@ def _run(sensor, n, seed=0, states=None, a_b=None):
 
 
 def _truth(sensor, x=None, a_b=None):
-    z = sensor._truth(_state() if x is None else x, np.zeros(3) if a_b is None else a_b)
+    z = sensor.expected(_state() if x is None else x, np.zeros(3) if a_b is None else a_b)
     return (1.0 + sensor.scale_error) * z
 
 
@@ -74,22 +74,22 @@ def _ground_d():
 
 def test_truth_functions_are_the_documented_equations():
     x = _state()
-    oc = Ocelli()._truth(x, None)
+    oc = Ocelli().expected(x, None)
     np.testing.assert_allclose(oc, [math.sin(ROLL) * math.cos(PITCH), math.sin(PITCH)],
                                atol=1e-12)
-    d = TimeOfFlight()._truth(x, None)[0]
+    d = TimeOfFlight().expected(x, None)[0]
     assert d == pytest.approx(_ground_d(), rel=1e-12)
     from mfi.body import rotation_matrix
 
     v_b = rotation_matrix(x[6:10]).T @ x[3:6]
-    np.testing.assert_allclose(OpticFlow()._truth(x, None),
+    np.testing.assert_allclose(OpticFlow().expected(x, None),
                                [v_b[0] / d - x[11], v_b[1] / d + x[10]], rtol=1e-12)
-    np.testing.assert_array_equal(Accelerometer()._truth(x, np.array([1.0, 2.0, 9.0])),
+    np.testing.assert_array_equal(Accelerometer().expected(x, np.array([1.0, 2.0, 9.0])),
                                   [1.0, 2.0, 9.0])
-    assert Compass()._truth(x, None)[0] == pytest.approx(0.4, abs=1e-12)
+    assert Compass().expected(x, None)[0] == pytest.approx(0.4, abs=1e-12)
     # the sine's saturation: 120 deg of roll reads like 60 deg
-    a = Ocelli()._truth(hover_state(attitude_rad=(math.radians(120), 0, 0)), None)
-    b = Ocelli()._truth(hover_state(attitude_rad=(math.radians(60), 0, 0)), None)
+    a = Ocelli().expected(hover_state(attitude_rad=(math.radians(120), 0, 0)), None)
+    b = Ocelli().expected(hover_state(attitude_rad=(math.radians(60), 0, 0)), None)
     np.testing.assert_allclose(a, b, atol=1e-12)
 
 

@@ -28,18 +28,32 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from contextlib import nullcontext
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import matplotlib
+import numpy as np
+from matplotlib import animation
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.ticker import MultipleLocator
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from mfi.body import rotation_matrix  # noqa: E402
-from mfi.errors import MfiInputError  # noqa: E402
-from mfi.slots import I_CMAX, I_DH, I_KIN, I_R, I_X0, I_XH, I_ZH  # noqa: E402
+from mfi.errors import MfiInputError
+from mfi.io import _umask
+from mfi.kinematics import wing_kinematics_deviation
+from mfi.rotations import rotation_matrix
+from mfi.slots import (
+    I_CMAX,
+    I_DH,
+    I_R,
+    I_X0,
+    I_XH,
+    I_ZH,
+    N_STATE,
+    POS,
+    QUAT,
+)
 
 __all__ = ["FORMATS", "WingGeometry", "FramePlan", "wing_geometry", "plan_frames",
            "within_states", "frame_states", "FlightAnimation", "write_animation",
@@ -88,19 +102,13 @@ def _ry(a):
 def wing_angles_at(t: float, params, packed) -> np.ndarray:
     """``(phi, theta, vartheta)`` [rad] of the right (row 0) and left wing at ``t`` [s] from the
     start of the wingbeat, by the kinematics functions of the packed model's family; (2, 3)."""
-    from mfi.kinematics import wing_kinematics
-    from mfi.kinematics.fourier import FOURIER, fourier_angles
 
     u = np.asarray(params, dtype=float)
     P = np.asarray(packed, dtype=float)
     out = np.zeros((2, 3))
     for wing in (0, 1):
-        if int(P[I_KIN]) == FOURIER.code:
-            a = fourier_angles(float(t), u, P, wing)
-            out[wing] = a[0], a[3], a[6]
-        else:
-            a = wing_kinematics(float(t), u, P, wing)
-            out[wing] = a[0], 0.0, a[3]
+        a = wing_kinematics_deviation(float(t), u, P, wing)  # theta = 0 without a deviation
+        out[wing] = a[0], a[3], a[6]
     return out
 
 
@@ -197,7 +205,7 @@ def within_states(rec, model, k: int, wind_w: np.ndarray | None = None) -> np.nd
     with its parameters (module docstring: in wind, the air velocity ``wind_w[k]`` held over the
     wingbeat, and the end mismatch spread linearly over it).
     """
-    from mfi.sim import simulate
+    from mfi.sim import simulate  # lazy: start-up time
 
     if rec.states_fine is not None:
         return rec.states_fine[k]
@@ -210,13 +218,13 @@ def within_states(rec, model, k: int, wind_w: np.ndarray | None = None) -> np.nd
     X = fine.states_fine[0].copy()
     miss = rec.states[k + 1] - X[-1]
     X += np.linspace(0.0, 1.0, len(X))[:, None] * miss[None, :]
-    X[:, 6:10] /= np.linalg.norm(X[:, 6:10], axis=1, keepdims=True)
+    X[:, QUAT] /= np.linalg.norm(X[:, QUAT], axis=1, keepdims=True)
     return X
 
 
 def frame_states(rec, model, plan: FramePlan, wind_w: np.ndarray | None = None) -> np.ndarray:
     """The state (F, 13) at each frame, interpolated linearly between RK4 step boundaries."""
-    out = np.empty((len(plan), 13))
+    out = np.empty((len(plan), N_STATE))
     cache: dict[int, np.ndarray] = {}
     for i, (k, ph) in enumerate(zip(plan.wingbeat, plan.phase, strict=True)):
         if k not in cache:
@@ -229,7 +237,7 @@ def frame_states(rec, model, plan: FramePlan, wind_w: np.ndarray | None = None) 
             out[i] = X[j]
         else:
             out[i] = (1.0 - w) * X[j] + w * X[j + 1]
-            out[i, 6:10] /= np.linalg.norm(out[i, 6:10])
+            out[i, QUAT] /= np.linalg.norm(out[i, QUAT])
     return out
 
 
@@ -274,12 +282,13 @@ class FlightAnimation:
 
     def __init__(self, rec, model, plan: FramePlan, states: np.ndarray, *, title: str = "",
                  figsize=(8.0, 4.5), dpi: int = 100):
-        from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # lazy: start-up time
 
         self.rec, self.model, self.plan, self.states = rec, model, plan, states
         self.packed = model.packed
         self.dpi = dpi
-        self.fig = fig = plt.figure(figsize=figsize, dpi=dpi)
+        self.fig = fig = Figure(figsize=figsize, dpi=dpi)
+        FigureCanvasAgg(fig)  # headless, and not pyplot's: the user's backend stays
         self.ax = ax = fig.add_subplot(1, 2, 1, projection="3d")
         self.ax_all = ax_all = fig.add_subplot(1, 2, 2, projection="3d")
         fig.subplots_adjust(left=0.0, right=1.0, bottom=0.0, top=0.8, wspace=0.02)
@@ -300,14 +309,13 @@ class FlightAnimation:
             (line,) = ax.plot([], [], [], color=col, lw=1.2)
             self.wing_lines.append(line)
         (self.head,) = ax.plot([], [], [], color="k", lw=1.5)
-        pos_mm = rec.states[:, 0:3] * 1e3
+        pos_mm = rec.states[:, POS] * 1e3
         try:  # clip the trail to the close-up's box (matplotlib >= 3.10)
             (self.trail,) = ax.plot([], [], [], color="0.35", lw=1.0, axlim_clip=True)
         except (TypeError, AttributeError):
             (self.trail,) = ax.plot([], [], [], color="0.35", lw=1.0)
         # grids without numbers (text is most of a frame's cost): world-fixed lines at a
         # stated spacing, which slide through the close-up as the body moves
-        from matplotlib.ticker import MultipleLocator
 
         lo, hi = np.minimum(pos_mm.min(axis=0), 0.0), np.maximum(pos_mm.max(axis=0), 0.0)
         mid, half = 0.5 * (lo + hi), max(0.5 * (hi - lo).max(), self.half_mm)
@@ -348,15 +356,15 @@ class FlightAnimation:
     def wings_w_mm(self, i: int) -> np.ndarray:
         """The wing outlines (2, M, 3) at frame ``i`` in W [mm]."""
         x = self.states[i]
-        R = rotation_matrix(x[6:10])
-        return 1e3 * (x[0:3] + self.geometry(i).outline_b @ R.T)
+        R = rotation_matrix(x[QUAT])
+        return 1e3 * (x[POS] + self.geometry(i).outline_b @ R.T)
 
     def update(self, i: int) -> None:
         """Draw frame ``i``."""
         x = self.states[i]
-        R = rotation_matrix(x[6:10])
-        p_mm = 1e3 * x[0:3]
-        self.body.set_verts(1e3 * (x[0:3] + self._quads_b @ R.T))
+        R = rotation_matrix(x[QUAT])
+        p_mm = 1e3 * x[POS]
+        self.body.set_verts(1e3 * (x[POS] + self._quads_b @ R.T))
         for line, poly, wing in zip(self.wing_lines, self.wing_fill, self.wings_w_mm(i),
                                     strict=True):
             line.set_data_3d(*wing.T)
@@ -365,7 +373,7 @@ class FlightAnimation:
         head = np.array([p_mm, p_mm + 1e3 * 1.6 * a * R[:, 0]])
         self.head.set_data_3d(*head.T)
         k = int(self.plan.wingbeat[i])
-        trail = np.vstack([self.rec.states[:k + 1, 0:3] * 1e3, p_mm[None]])
+        trail = np.vstack([self.rec.states[:k + 1, POS] * 1e3, p_mm[None]])
         self.trail.set_data_3d(*trail.T)
         self.trail_all.set_data_3d(*trail.T)
         self.dot.set_data_3d([p_mm[0]], [p_mm[1]], [p_mm[2]])
@@ -379,15 +387,15 @@ class FlightAnimation:
                             f"{self.plan.t_s[i] * 1e3:8.2f} ms")
 
     def close(self) -> None:
-        plt.close(self.fig)
+        """Let go of the drawing (the figure is not pyplot's: nothing else holds it)."""
+        self.fig.clear()
 
 
 def _mp4_writer(fps: float):
     """matplotlib's ffmpeg writer with the ffmpeg binary of imageio-ffmpeg (``mfi[video]``)."""
-    from matplotlib import animation
 
     try:
-        import imageio_ffmpeg
+        import imageio_ffmpeg  # lazy: optional dependency
     except ImportError:
         raise MfiInputError('MP4 output needs imageio-ffmpeg: pip install "mfi[video]" (or '
                             'choose --format gif)') from None
@@ -413,11 +421,9 @@ def _save_atomic(anim: FlightAnimation, paths: dict[str, Path], fps: float,
     as it comes to the first frame's 256-colour palette (the GIF format's own limit), and
     writes the GIF.  ``progress(done, total)`` is called after each frame.
     """
-    from contextlib import nullcontext
 
-    from PIL import Image
+    from PIL import Image  # lazy: optional dependency
 
-    from mfi.io import _umask
 
     tmps = {fmt: _temporary(p) for fmt, p in paths.items()}
     mp4 = _mp4_writer(fps) if "mp4" in paths else None

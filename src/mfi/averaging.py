@@ -16,10 +16,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
 
 from mfi.aero.kernels import wing_wrench
 from mfi.errors import MfiInputError
+from mfi.jit import njit, prange
 from mfi.model import Model
 
 __all__ = ["DEFAULT_TIME_POINTS", "mean_wrench", "mean_wrench_batch", "LiftFit", "lift_fit"]

@@ -1,53 +1,35 @@
 """Controllers by name: what ``mfi hover --controller NAME`` builds.
 
-``lqr`` (default)
-    full-state LQR with integral action on the linearised wingbeat map
-    (:mod:`mfi.control.lqr`), on any kinematics family; by default the ``stroke`` family (mean
-    stroke offset for pitch, differential amplitude for roll).  On ``paper`` the small-gamma
-    roll torque has the wrong sign (see ``mfi identify``), so ``antisymmetric`` is the paper
-    family it flies best.
-``lqr-velocity``
-    the same LQR without feedback of the horizontal position (velocity hold, attitude and
-    altitude): the default for a sensor suite that measures no absolute horizontal position
-    (``--sensors onboard``), where the position is dead-reckoned
-    (:func:`mfi.sensing.metrics.default_controller`).
-``paper``
-    the paper's decoupled pole-placement design with eq. 10 as printed, on the ``paper``
-    parameterisation (:mod:`mfi.control.paper`).
-``paper-monotone``
-    the same design with the identified roll map inverted on its monotone branches.
-``paper-stroke``
-    the paper's design method (SISO models, pole placement, an inverse torque map) on the
-    ``stroke`` family, about the periodic hover orbit (:mod:`mfi.control.paper_stroke`).
-``paper-tuned``
-    the paper's design method on ``paper-liftmax`` (eq. 8 about the model's lift maximum),
-    about the hover orbit in the heading frame, with poles tuned on the simulator
-    (:mod:`mfi.control.paper_tuned`).
-``large-basin``
-    recovery from any attitude: a geometric attitude controller on the ``stroke`` family that
-    hands over to the ``lqr`` near hover, with hysteresis (:mod:`mfi.control.large_basin`).
+:data:`CONTROLLER_BUILDERS` maps each name to its builder, with a one-line summary; the
+``--controller`` help and :data:`CONTROLLERS` are generated from it, and
+:func:`build_controller` looks the builder up.  A builder is called as ``build(model, rho,
+kinematics, progress)`` and returns ``(controller, model, f0_hz)``: the controller, the model
+flying the family it was built for, and the hover frequency.  To add a controller by name,
+write its builder here and register it with one line::
+
+    CONTROLLER_BUILDERS.add("my-law", _my_law, "one line for the help")
+
+The recovery studies (``mfi results``, ``mfi basin``, ``mfi mintime``) fly :data:`STUDY_RUNS`.
+This module imports nothing heavy at import time (the CLI reads the registry for its help
+before any kernel loads): the builders import what they need when they run.
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
-
-import numpy as np
+from functools import partial
+from typing import TYPE_CHECKING
 
 from mfi.errors import MfiInputError
-from mfi.identify import RHO_FREQUENCY
-from mfi.kinematics import family
-from mfi.model import Model
+from mfi.registry import Registry
 
-__all__ = ["CONTROLLERS", "POSITION_CONTROLLERS", "DEFAULT_CONTROLLER",
-           "DEFAULT_CONTROLLER_NO_POSITION", "DEFAULT_KINEMATICS", "build_controller",
-           "lqr_weights"]
+if TYPE_CHECKING:
+    from mfi.model import Model
 
-CONTROLLERS = ("lqr", "lqr-velocity", "paper", "paper-monotone", "paper-stroke", "paper-tuned",
-               "large-basin")
-#: The controllers that bring the position back to the target: the recovery studies (``mfi
-#: results``, ``mfi basin``, ``mfi mintime``) compare these; ``lqr-velocity`` only stops.
-POSITION_CONTROLLERS = tuple(c for c in CONTROLLERS if c != "lqr-velocity")
+__all__ = ["CONTROLLERS", "CONTROLLER_BUILDERS", "POSITION_CONTROLLERS", "STUDY_RUNS",
+           "DEFAULT_CONTROLLER", "DEFAULT_CONTROLLER_NO_POSITION", "DEFAULT_KINEMATICS",
+           "build_controller", "lqr_weights"]
+
 DEFAULT_CONTROLLER = "lqr"
 #: The default where nothing measures the absolute horizontal position.
 DEFAULT_CONTROLLER_NO_POSITION = "lqr-velocity"
@@ -57,65 +39,90 @@ DEFAULT_KINEMATICS = "stroke"
 
 
 def lqr_weights(kinematics: str):
-    """The LQR weights chosen for a family (``docs/control.md``, ``docs/kinematics.md``)."""
-    from mfi.control.lqr import LQRWeights
+    """The LQR weights chosen for a family (``docs/control.md``, ``docs/kinematics.md``): the
+    defaults with the family's :attr:`~mfi.kinematics.Family.lqr_weights` (``stroke`` and
+    ``fourier`` clip the horizontal approach at 0.35 m/s)."""
+    from mfi.control.lqr import LQRWeights  # lazy: start-up time (numba)
+    from mfi.kinematics import family  # lazy: start-up time (numba)
 
     w = LQRWeights()
-    # with real pitch authority a faster horizontal approach no longer drives pitch into a
-    # saturated limit cycle: 0.35 m/s recovers the paper's scenario in 36 wingbeats, not 41
-    # (fourier steers as stroke and takes the same weights)
-    return replace(w, velocity_clip_mps=0.35) if kinematics in ("stroke", "fourier") else w
+    overrides = dict(family(kinematics).lqr_weights)
+    return replace(w, **overrides) if overrides else w
 
 
-def build_controller(name: str, model: Model, rho: float = RHO_FREQUENCY, progress=None,
+def build_controller(name: str, model: Model, rho: float | None = None, progress=None,
                      kinematics: str | None = None):
     """Build controller ``name`` for ``model``; returns ``(controller, model, f0_hz)``.
 
-    ``kinematics`` picks the family (``--kinematics``): any family for ``lqr`` (default
-    :data:`DEFAULT_KINEMATICS`), only ``paper`` for the paper's controllers.  The returned model
-    flies the family the controller was built for.
+    ``rho`` is the frequency authority of eq. 13 (default
+    :data:`mfi.identify.RHO_FREQUENCY`).  ``kinematics`` picks the family (``--kinematics``):
+    any family for ``lqr`` (default :data:`DEFAULT_KINEMATICS`), only ``paper`` for the paper's
+    controllers.  The returned model flies the family the controller was built for.  An
+    unknown name is a one-line :class:`~mfi.errors.MfiInputError` naming the choices.
     """
-    if name not in CONTROLLERS:
-        raise MfiInputError(f"unknown controller {name!r}; use one of {list(CONTROLLERS)}")
-    if name in ("lqr", "lqr-velocity"):
-        from mfi.averaging import lift_fit
-        from mfi.cache import resolve_lift_maximum
-        from mfi.control.lqr import design_lqr
-        from mfi.sim.trim import find_trim, linearize
+    build = CONTROLLER_BUILDERS[name]
+    if rho is None:
+        from mfi.identify import RHO_FREQUENCY  # lazy: start-up time
 
-        k = DEFAULT_KINEMATICS if kinematics is None else family(kinematics).name
-        m = resolve_lift_maximum(replace(model, kinematics=k))
-        f0 = lift_fit(m).f0_hz
-        w = lqr_weights(k)
-        if name == "lqr-velocity":
-            w = replace(w, position_feedback=False)
-        ctl = design_lqr(linearize(m, find_trim(m)), f0, rho, weights=w, kinematics=k)
-        return (ctl if name == "lqr" else replace(ctl, name=name)), m, f0
-    if name == "paper-stroke":
-        return _paper_stroke(model, rho, kinematics)
-    if name == "large-basin":
-        return _large_basin(model, rho, kinematics)
-    if name == "paper-tuned":
-        return _paper_tuned(model, rho, kinematics, progress)
+        rho = RHO_FREQUENCY
+    return build(model, rho, kinematics, progress)
+
+
+def _lqr(model: Model, rho: float, kinematics: str | None, progress=None,
+         position_feedback: bool = True):
+    """Full-state LQR with integral action on the linearised wingbeat map
+    (:mod:`mfi.control.lqr`), on any family, by default ``stroke`` (mean stroke offset for
+    pitch, differential amplitude for roll).  On ``paper`` the small-gamma roll torque has the
+    wrong sign (see ``mfi identify``), so ``antisymmetric`` is the paper family it flies best.
+
+    Without ``position_feedback`` (``lqr-velocity``): velocity hold, attitude and altitude, for
+    a suite that measures no absolute horizontal position (``--sensors onboard``), where the
+    position is dead-reckoned (:func:`mfi.sensing.metrics.default_controller`).
+    """
+    from mfi.averaging import lift_fit  # lazy: start-up time
+    from mfi.cache import resolve_lift_maximum  # lazy: start-up time
+    from mfi.control.lqr import design_lqr  # lazy: start-up time
+    from mfi.kinematics import family  # lazy: start-up time
+    from mfi.sim.trim import find_trim, linearize  # lazy: start-up time
+
+    k = DEFAULT_KINEMATICS if kinematics is None else family(kinematics).name
+    m = resolve_lift_maximum(replace(model, kinematics=k))
+    f0 = lift_fit(m).f0_hz
+    w = lqr_weights(k)
+    if not position_feedback:
+        w = replace(w, position_feedback=False)
+    ctl = design_lqr(linearize(m, find_trim(m)), f0, rho, weights=w, kinematics=k)
+    return (ctl if position_feedback else replace(ctl, name="lqr-velocity")), m, f0
+
+
+def _paper(model: Model, rho: float, kinematics: str | None, progress=None,
+           roll_inverse: str = "cubic"):
+    """The paper's decoupled pole-placement design on the ``paper`` parameterisation
+    (:mod:`mfi.control.paper`): eq. 10 as printed (``cubic``, controller ``paper``) or the
+    identified roll map inverted on its monotone branches (``monotone``, ``paper-monotone``).
+    """
+    from mfi.cache import identified_model  # lazy: start-up time
+    from mfi.control.paper import PaperController  # lazy: start-up time
+
+    name = "paper" if roll_inverse == "cubic" else "paper-monotone"
     if kinematics not in (None, "paper"):
         raise MfiInputError(f"controller {name!r} is designed for the paper kinematics only; "
                             f"use --controller lqr for {kinematics!r}")
-    from mfi.cache import identified_model
-    from mfi.control.paper import PaperController
-
     m = replace(model, kinematics="paper")
     ident = identified_model(m, progress=progress)
     ctl = PaperController.build(ident, m.g, m.preset.body.inertia, rho,
-                                roll_inverse="cubic" if name == "paper" else "monotone")
+                                roll_inverse=roll_inverse)
     return ctl, m, ident.f0_hz
 
 
-def _paper_stroke(model: Model, rho: float, kinematics: str | None):
+def _paper_stroke(model: Model, rho: float, kinematics: str | None, progress=None):
     """The paper's design method on the stroke family (:mod:`mfi.control.paper_stroke`)."""
-    from mfi.authority import authority
-    from mfi.control.paper import design_paper
-    from mfi.control.paper_stroke import PaperStrokeController
-    from mfi.sim.trim import find_trim
+    import numpy as np  # lazy: start-up time
+
+    from mfi.authority import authority  # lazy: start-up time
+    from mfi.control.paper import design_paper  # lazy: start-up time
+    from mfi.control.paper_stroke import PaperStrokeController  # lazy: start-up time
+    from mfi.sim.trim import find_trim  # lazy: start-up time
 
     if kinematics not in (None, "stroke"):
         raise MfiInputError(f"controller 'paper-stroke' flies the stroke kinematics only, not "
@@ -137,9 +144,12 @@ def _paper_tuned(model: Model, rho: float, kinematics: str | None, progress=None
 
     ``roll_inverse`` and ``poles_s`` default to the tuned choice (for studies of the others).
     """
-    from mfi.cache import identified_model, resolve_lift_maximum
-    from mfi.control.paper_tuned import TUNED_ROLL_INVERSE, PaperTunedController
-    from mfi.sim.trim import find_trim
+    from mfi.cache import identified_model, resolve_lift_maximum  # lazy: start-up time
+    from mfi.control.paper_tuned import (  # lazy: start-up time
+        TUNED_ROLL_INVERSE,
+        PaperTunedController,
+    )
+    from mfi.sim.trim import find_trim  # lazy: start-up time
 
     if kinematics not in (None, "paper-liftmax"):
         raise MfiInputError(f"controller 'paper-tuned' flies the paper-liftmax kinematics only, "
@@ -154,10 +164,12 @@ def _paper_tuned(model: Model, rho: float, kinematics: str | None, progress=None
     return ctl, m, ident.f0_hz
 
 
-def _large_basin(model: Model, rho: float, kinematics: str | None):
+def _large_basin(model: Model, rho: float, kinematics: str | None, progress=None):
     """The geometric tilt law handing over to the LQR (:mod:`mfi.control.large_basin`)."""
-    from mfi.authority import authority
-    from mfi.control.large_basin import LargeBasinController
+    import numpy as np  # lazy: start-up time
+
+    from mfi.authority import authority  # lazy: start-up time
+    from mfi.control.large_basin import LargeBasinController  # lazy: start-up time
 
     if kinematics not in (None, "stroke"):
         raise MfiInputError(f"controller 'large-basin' flies the stroke kinematics only, not "
@@ -168,3 +180,32 @@ def _large_basin(model: Model, rho: float, kinematics: str | None):
                                inertia=np.asarray(m.preset.body.inertia, dtype=float).copy(),
                                g=m.g)
     return ctl, m, f0
+
+
+#: Every controller by name: its builder and a one-line summary (the ``--controller`` help).
+CONTROLLER_BUILDERS: Registry = Registry("controller", option="--controller")
+CONTROLLER_BUILDERS.add("lqr", _lqr, "full-state LQR with integral action, on any family")
+CONTROLLER_BUILDERS.add("lqr-velocity", partial(_lqr, position_feedback=False),
+                        "the LQR without horizontal position feedback: the default for a "
+                        "suite without absolute position, such as onboard")
+CONTROLLER_BUILDERS.add("paper", partial(_paper, roll_inverse="cubic"),
+                        "the paper's design with eq. 10 as printed")
+CONTROLLER_BUILDERS.add("paper-monotone", partial(_paper, roll_inverse="monotone"),
+                        "the paper's design with the roll map inverted on its monotone "
+                        "branches")
+CONTROLLER_BUILDERS.add("paper-stroke", _paper_stroke,
+                        "the paper's method on the stroke family, about the hover orbit")
+CONTROLLER_BUILDERS.add("paper-tuned", _paper_tuned,
+                        "the paper's method on paper-liftmax, poles tuned on the simulator")
+CONTROLLER_BUILDERS.add("large-basin", _large_basin,
+                        "recovery from any attitude: a geometric law handing over to the lqr")
+
+CONTROLLERS = CONTROLLER_BUILDERS.names()
+#: The controllers that bring the position back to the target: the recovery studies compare
+#: these; ``lqr-velocity`` only stops.
+POSITION_CONTROLLERS = tuple(c for c in CONTROLLERS if c != "lqr-velocity")
+#: The rows of the recovery studies (``mfi results``, ``mfi basin``, ``mfi mintime``):
+#: ``(controller, kinematics, label)`` for every controller of :data:`POSITION_CONTROLLERS` on
+#: its default kinematics, and the LQR also on the antisymmetric family of eq. 8.
+STUDY_RUNS = (("lqr", None, "lqr"), ("lqr", "antisymmetric", "lqr-antisymmetric"),
+              *((name, None, name) for name in POSITION_CONTROLLERS if name != "lqr"))

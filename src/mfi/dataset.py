@@ -19,6 +19,7 @@ atomically as every output of the project.  xarray and h5netcdf are the extra ``
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import re
@@ -28,8 +29,20 @@ from typing import Any
 import numpy as np
 
 from mfi.errors import MfiInputError
-from mfi.kinematics import family
-from mfi.schema import MONTECARLO_COLUMNS, csv_columns
+from mfi.io import write_path_atomic
+from mfi.kinematics import FAMILIES, family, family_of_params
+from mfi.schema import (
+    EULER_COLUMNS,
+    MC_FLIGHT,
+    MONTECARLO_SCHEMA,
+    STATE_COLUMNS,
+    TIME_COLUMN,
+    WIND_COLUMNS,
+    WINGBEAT_COLUMN,
+    WRENCH_COLUMNS,
+    csv_columns,
+)
+from mfi.slots import QUAT
 
 __all__ = ["ENGINE", "STATE_COLUMNS", "require_netcdf", "flight_dataset", "batch_dataset",
            "record_from_dataset", "montecarlo_dataset", "write_netcdf_atomic", "open_dataset",
@@ -38,32 +51,6 @@ __all__ = ["ENGINE", "STATE_COLUMNS", "require_netcdf", "flight_dataset", "batch
 #: The NetCDF engine: h5netcdf installs from PyPI with its HDF5 library inside h5py's wheel.
 ENGINE = "h5netcdf"
 
-#: Columns of a state (13,) in ``hover.csv``, with (units, long_name).
-STATE_COLUMNS: tuple[tuple[str, str, str], ...] = (
-    ("x_m", "m", "position x in the world frame W"),
-    ("y_m", "m", "position y in the world frame W"),
-    ("z_m", "m", "position z in the world frame W (up)"),
-    ("vx_mps", "m/s", "velocity x in W"),
-    ("vy_mps", "m/s", "velocity y in W"),
-    ("vz_mps", "m/s", "velocity z in W"),
-    ("qw", "1", "attitude quaternion body to world, scalar part"),
-    ("qx", "1", "attitude quaternion body to world, x part"),
-    ("qy", "1", "attitude quaternion body to world, y part"),
-    ("qz", "1", "attitude quaternion body to world, z part"),
-    ("wx_radps", "rad/s", "body rate about x_b"),
-    ("wy_radps", "rad/s", "body rate about y_b"),
-    ("wz_radps", "rad/s", "body rate about z_b"),
-)
-_EULER = (("roll_rad", "rad", "roll (ZYX Euler angle)"), ("pitch_rad", "rad", "pitch (ZYX)"),
-          ("yaw_rad", "rad", "yaw (ZYX)"))
-_WIND = tuple((f"wind_{a}_mps", "m/s", f"air velocity {a} in W at the body at the boundary "
-               "(the model's steady wind not included)") for a in "xyz")
-_WRENCH = (("mean_fx_b_N", "N", "mean aerodynamic force x_b over the wingbeat"),
-           ("mean_fy_b_N", "N", "mean aerodynamic force y_b over the wingbeat"),
-           ("mean_fz_b_N", "N", "mean aerodynamic force z_b over the wingbeat"),
-           ("mean_taux_b_Nm", "N m", "mean aerodynamic torque about x_b over the wingbeat"),
-           ("mean_tauy_b_Nm", "N m", "mean aerodynamic torque about y_b over the wingbeat"),
-           ("mean_tauz_b_Nm", "N m", "mean aerodynamic torque about z_b over the wingbeat"))
 _SENSOR_UNITS = {"gyro": "rad/s", "compass": "rad", "mocap": "m (x, y, z), 1 (quaternion)",
                  "state": "units of the state columns (x_m ... wz_radps)"}
 
@@ -71,9 +58,10 @@ _SENSOR_UNITS = {"gyro": "rad/s", "compass": "rad", "mocap": "m (x, y, z), 1 (qu
 def require_netcdf():
     """xarray, or a one-line error naming the extra to install."""
     try:
-        import h5netcdf  # noqa: F401
-        import h5py  # noqa: F401  (h5netcdf's backend; not pulled in by h5netcdf >= 1.8)
-        import xarray
+        # h5py: h5netcdf's backend, not pulled in by h5netcdf >= 1.8
+        import h5netcdf  # lazy: optional dependency  # noqa: F401
+        import h5py  # lazy: optional dependency  # noqa: F401
+        import xarray  # lazy: optional dependency
     except ImportError:
         raise MfiInputError('xarray/NetCDF output needs xarray and h5netcdf: pip install '
                             '"mfi[netcdf]"') from None
@@ -90,6 +78,11 @@ def _param_columns(kinematics: str | None) -> list[tuple[str, str, str]]:
     out = [(n, u, f"{fam.name} kinematics parameter {n} of the wingbeat starting here")
            for n, u in zip(names, fam.units[:3], strict=True)]
     return out + [("f_hz", "Hz", "wingbeat frequency of the wingbeat starting here")]
+
+
+def _units(column) -> dict:
+    """The NetCDF attributes ``units`` and ``long_name`` of a :class:`mfi.schema.Column`."""
+    return {"units": column.units, "long_name": column.long_name}
 
 
 def _pad(a: np.ndarray, rows: int) -> np.ndarray:
@@ -136,7 +129,7 @@ def flight_dataset(rec, *, kinematics: str | None = None, wind_w: np.ndarray | N
         Global attributes describing the run (controller, preset, ...); None values are left
         out, containers stored as JSON strings.
     """
-    from mfi.body import euler_from_quat
+    from mfi.rotations import euler_from_quat  # lazy: start-up time
 
     xr = require_netcdf()
     K1 = len(rec.states)
@@ -146,18 +139,18 @@ def flight_dataset(rec, *, kinematics: str | None = None, wind_w: np.ndarray | N
         data[name] = xr.Variable(dims, np.asarray(values),
                                  {"units": units, "long_name": long_name, **extra})
 
-    put("t_s", ("wingbeat",), rec.t_s, "s", "time of the wingbeat boundary")
+    put(TIME_COLUMN.name, ("wingbeat",), rec.t_s, TIME_COLUMN.units, TIME_COLUMN.long_name)
     for j, (n, u, ln) in enumerate(STATE_COLUMNS):
         put(n, ("wingbeat",), rec.states[:, j], u, ln)
-    eul = euler_from_quat(rec.states[:, 6:10])
-    for j, (n, u, ln) in enumerate(_EULER):
+    eul = euler_from_quat(rec.states[:, QUAT])
+    for j, (n, u, ln) in enumerate(EULER_COLUMNS):
         put(n, ("wingbeat",), eul[:, j], u, ln + ", derived from the quaternion")
     for j, (n, u, ln) in enumerate(_param_columns(kinematics)):
         put(n, ("wingbeat",), _pad(rec.params[:, j], K1), u, ln + " (NaN in the last row)")
     if wind_w is not None:
-        for j, (n, u, ln) in enumerate(_WIND):
+        for j, (n, u, ln) in enumerate(WIND_COLUMNS):
             put(n, ("wingbeat",), np.asarray(wind_w, dtype=float)[:, j], u, ln)
-    for j, (n, u, ln) in enumerate(_WRENCH):
+    for j, (n, u, ln) in enumerate(WRENCH_COLUMNS):
         put(n, ("wingbeat",), _pad(rec.mean_wrench_b[:, j], K1), u,
             ln + " starting here (NaN in the last row)")
     if rec.estimates is not None:
@@ -165,8 +158,7 @@ def flight_dataset(rec, *, kinematics: str | None = None, wind_w: np.ndarray | N
             put(f"est_{n}", ("wingbeat",), _pad(rec.estimates[:, j], K1), u,
                 f"estimate of {ln} given to the controller at the boundary (NaN in the last "
                 "row)")
-    coords = {"wingbeat": ("wingbeat", np.arange(K1),
-                           {"units": "1", "long_name": "wingbeat boundary index"})}
+    coords = {"wingbeat": ("wingbeat", np.arange(K1), _units(WINGBEAT_COLUMN))}
     if rec.states_fine is not None:
         n1 = rec.states_fine.shape[1]
         coords["step"] = ("step", np.arange(n1), {"units": "1", "long_name": "RK4 step "
@@ -176,7 +168,7 @@ def flight_dataset(rec, *, kinematics: str | None = None, wind_w: np.ndarray | N
         for j, (n, u, ln) in enumerate(STATE_COLUMNS):
             put(f"{n}_fine", ("wingbeat", "step"), _pad(rec.states_fine[..., j], K1), u,
                 f"{ln} within the wingbeat (NaN in the last row)")
-        for j, (n, u, ln) in enumerate(_WRENCH):
+        for j, (n, u, ln) in enumerate(WRENCH_COLUMNS):
             put(f"{n.removeprefix('mean_')}_fine", ("wingbeat", "step"),
                 _pad(rec.wrench_fine[..., j], K1), u,
                 ln.replace("mean ", "").replace(" over the wingbeat", " at the step"))
@@ -210,12 +202,12 @@ def batch_dataset(batch, kinematics: str | None = None):
         v = np.where(mask, np.nan, values)
         data[name] = (("flight", "wingbeat"), v, {"units": units, "long_name": long_name})
 
-    put("t_s", batch.t_s, after_end, "s", "time of the wingbeat boundary")
+    put(TIME_COLUMN.name, batch.t_s, after_end, TIME_COLUMN.units, TIME_COLUMN.long_name)
     for j, (n, u, ln) in enumerate(STATE_COLUMNS):
         put(n, batch.states[..., j], after_end, u, ln)
     for j, (n, u, ln) in enumerate(_param_columns(kinematics)):
         put(n, _pad_axis1(batch.params[..., j], N1), no_wingbeat, u, ln)
-    for j, (n, u, ln) in enumerate(_WRENCH):
+    for j, (n, u, ln) in enumerate(WRENCH_COLUMNS):
         put(n, _pad_axis1(batch.mean_wrench_b[..., j], N1), no_wingbeat, u, ln + " starting here")
     data["wingbeats_completed"] = ("flight", k.astype(np.int64),
                                    {"units": "1", "long_name": "wingbeats the flight completed"})
@@ -224,8 +216,7 @@ def batch_dataset(batch, kinematics: str | None = None):
     data["status"] = ("flight", np.array(list(batch.status_detail), dtype=object),
                       {"units": "", "long_name": "how the flight ended (text)"})
     coords = {"flight": ("flight", np.arange(B), {"units": "1", "long_name": "flight index"}),
-              "wingbeat": ("wingbeat", np.arange(N1),
-                           {"units": "1", "long_name": "wingbeat boundary index"})}
+              "wingbeat": ("wingbeat", np.arange(N1), _units(WINGBEAT_COLUMN))}
     return xr.Dataset(data, coords=coords, attrs=_attrs({
         "title": "mfi batch of flights", "kinematics": kinematics,
         "layout": "per-wingbeat variables at the row of the boundary where the wingbeat starts; "
@@ -267,21 +258,21 @@ def _put_measurements(measurements, put) -> list[str]:
 
 def record_from_dataset(ds):
     """The :class:`~mfi.sim.FlightRecord` a :func:`flight_dataset` Dataset was made from."""
-    from mfi.sim import FlightRecord, FlightStatus
+    from mfi.sim import FlightRecord, FlightStatus  # lazy: start-up time
 
     states = np.stack([ds[n].values for n, _, _ in STATE_COLUMNS], axis=-1)
     K = int(ds.attrs.get("wingbeats_completed", len(states) - 1))
     pnames = _param_names(ds)
     params = np.stack([ds[n].values[:K] for n in pnames], axis=-1)
-    wrench = np.stack([ds[n].values[:K] for n, _, _ in _WRENCH], axis=-1) if all(
-        n in ds for n, _, _ in _WRENCH) else np.zeros((K, 6))
+    wrench = np.stack([ds[n].values[:K] for n, _, _ in WRENCH_COLUMNS], axis=-1) if all(
+        n in ds for n, _, _ in WRENCH_COLUMNS) else np.zeros((K, 6))
     kw: dict[str, Any] = {}
     if "t_s_fine" in ds:
         kw["t_fine_s"] = ds["t_s_fine"].values[:K]
         kw["states_fine"] = np.stack([ds[f"{n}_fine"].values[:K] for n, _, _ in STATE_COLUMNS],
                                      axis=-1)
         kw["wrench_fine"] = np.stack([ds[f"{n.removeprefix('mean_')}_fine"].values[:K]
-                                      for n, _, _ in _WRENCH], axis=-1)
+                                      for n, _, _ in WRENCH_COLUMNS], axis=-1)
     if "est_x_m" in ds:
         kw["estimates"] = np.stack([ds[f"est_{n}"].values[:K] for n, _, _ in STATE_COLUMNS],
                                    axis=-1)
@@ -289,7 +280,7 @@ def record_from_dataset(ds):
     if meas:
         kw["measurements"] = meas
     status = FlightStatus[str(ds.attrs.get("status", "OK"))]
-    return FlightRecord(t_s=ds["t_s"].values.copy(), states=states, params=params,
+    return FlightRecord(t_s=ds[TIME_COLUMN.name].values.copy(), states=states, params=params,
                         mean_wrench_b=wrench, status=status,
                         status_detail=str(ds.attrs.get("status_detail", status.text)), **kw)
 
@@ -306,28 +297,12 @@ def _read_measurements(ds) -> dict:
             name = ds[v].attrs.get("sensor", v.removeprefix("meas_"))
             y = ds[v].values
             if f"{v}_t_s" in ds:
-                from mfi.sim.record import Samples
+                from mfi.sim.record import Samples  # lazy: start-up time
 
                 out[name] = Samples(ds[f"{v}_t_s"].values, y)
             else:
                 out[name] = y
     return out
-
-
-_MC_VARS = {
-    "x0_mm": ("mm", "initial position x in W"), "y0_mm": ("mm", "initial position y in W"),
-    "z0_mm": ("mm", "initial position z in W"), "roll0_deg": ("deg", "initial roll (ZYX)"),
-    "pitch0_deg": ("deg", "initial pitch (ZYX)"), "yaw0_deg": ("deg", "initial yaw (ZYX)"),
-    "mass_scale": ("1", "flight mass over the nominal mass"),
-    "ixx_scale": ("1", "Ixx over the nominal"), "iyy_scale": ("1", "Iyy over the nominal"),
-    "izz_scale": ("1", "Izz over the nominal"),
-    "recovered": ("1", "1 if the flight recovered and held hover, else 0"),
-    "recovered_at_wingbeat": ("1", "first wingbeat boundary of the held recovery (NaN: not "
-                                   "recovered)"),
-    "final_position_error_mm": ("mm", "distance from the hover point at the last boundary"),
-    "final_attitude_error_deg": ("deg", "largest |Euler angle| at the last boundary"),
-    "status": ("", "how the flight ended (text)"),
-}
 
 
 def montecarlo_dataset(rows: list[dict], attrs: dict | None = None):
@@ -338,27 +313,26 @@ def montecarlo_dataset(rows: list[dict], attrs: dict | None = None):
     attributes.
     """
     xr = require_netcdf()
-    flight = np.array([int(r["flight"]) for r in rows], dtype=np.int64)
-    data = {}
-    for c in MONTECARLO_COLUMNS[1:]:
-        units, ln = _MC_VARS[c]
-        col = [r[c] for r in rows]
-        if c == "status":
-            vals = np.array(col, dtype=object)
-        elif c == "recovered":
-            vals = np.array([int(v) for v in col], dtype=np.int8)
-        else:
-            vals = np.array([float(v) if v != "" else math.nan for v in col])
-        data[c] = ("flight", vals, {"units": units, "long_name": ln})
-    coords = {"flight": ("flight", flight, {"units": "1", "long_name": "flight index i (its "
-                                           "random draws come from default_rng([seed, i]))"})}
+    flight = _mc_values(MC_FLIGHT, [r[MC_FLIGHT.name] for r in rows])
+    data = {c.name: (MC_FLIGHT.name, _mc_values(c, [r[c.name] for r in rows]), _units(c))
+            for c in MONTECARLO_SCHEMA if c != MC_FLIGHT}
+    coords = {MC_FLIGHT.name: (MC_FLIGHT.name, flight, _units(MC_FLIGHT))}
     meta = {"title": "mfi Monte Carlo run", **(attrs or {})}
     return xr.Dataset(data, coords=coords, attrs=_attrs(meta))
 
 
+def _mc_values(column, cells: list[str]) -> np.ndarray:
+    """The CSV cells of one Monte Carlo column as an array of its ``dtype`` (an empty float
+    cell, a flight that did not recover, is NaN)."""
+    if column.dtype == "text":
+        return np.array(cells, dtype=object)
+    if column.dtype in ("int8", "int64"):
+        return np.array([int(v) for v in cells], dtype=column.dtype)
+    return np.array([float(v) if v != "" else math.nan for v in cells])
+
+
 def write_netcdf_atomic(ds, path: str | Path) -> Path:
     """Write ``ds`` to ``path`` (engine h5netcdf) through a temporary file and a rename."""
-    from mfi.io import write_path_atomic
 
     return write_path_atomic(path, lambda tmp: ds.to_netcdf(tmp, engine=ENGINE))
 
@@ -391,7 +365,7 @@ def _check_hover_rows(path, num: np.ndarray, col: dict, pnames: list[str]) -> No
     if "wingbeat" in col and not np.array_equal(num[:, col["wingbeat"]], np.arange(len(num))):
         raise MfiInputError(f"{where}: the wingbeat column is not 0, 1, ..., {len(num) - 1} in "
                             "order: the file is damaged; write it again with mfi hover")
-    core = ["t_s", *(n for n, _, _ in STATE_COLUMNS)]
+    core = [TIME_COLUMN.name, *(n for n, _, _ in STATE_COLUMNS)]
     bad = ~np.isfinite(num[:, [col[n] for n in core]])
     if bad.any():
         i, j = np.argwhere(bad)[0]
@@ -408,18 +382,19 @@ def _check_hover_rows(path, num: np.ndarray, col: dict, pnames: list[str]) -> No
                             "finite: the file is damaged; write it again with mfi hover")
 
 
-def read_hover_csv(path: str | Path) -> tuple[Any, np.ndarray | None, str | None]:
+def read_hover_csv(path: str | Path) -> tuple[Any, np.ndarray | None, str]:
     """``hover.csv`` read back: ``(FlightRecord, wind_w (K + 1, 3) or None, kinematics)``.
 
-    The parameter columns say the family only up to ``paper``/``antisymmetric`` and
-    ``stroke``/``fourier``; ``kinematics`` is the first of each pair (``hover.json`` says which).
+    ``kinematics`` is the first registered family whose parameter names are columns
+    (:func:`mfi.kinematics.family_of_params`): the columns tell the families apart only up to
+    those that share parameter names (``paper``/``antisymmetric``/``paper-liftmax``,
+    ``stroke``/``fourier``), which ``hover.json`` beside the file names.
     The status is not in the CSV: the record says OK.
     """
-    import csv
 
-    from mfi.sim import FlightRecord
+    from mfi.sim import FlightRecord  # lazy: start-up time
 
-    need = ["t_s", *(n for n, _, _ in STATE_COLUMNS), "f_hz"]
+    need = [TIME_COLUMN.name, *(n for n, _, _ in STATE_COLUMNS), "f_hz"]
     not_ours = (f"{str(path)!r} is not a hover.csv of mfi hover (needs the columns "
                 f"{', '.join(need)} and at least one row)")
     try:
@@ -448,14 +423,19 @@ def read_hover_csv(path: str | Path) -> tuple[Any, np.ndarray | None, str | None
             raise MfiInputError(f"{str(path)!r} line {i + 2}, column {head[bad]!r}: "
                                 f"{r[bad]!r} is not a number: the file is damaged; write it "
                                 "again with mfi hover") from None
-    kin = "stroke" if "phi0" in col else ("paper" if "alpha_r" in col else None)
+    fam = family_of_params(head)
+    if fam is None:
+        raise MfiInputError(f"{not_ours}: it has the parameter columns of no kinematics family "
+                            f"(one of {', '.join(FAMILIES)}); write it again with mfi hover")
+    kin = fam.name
     pnames = [n for n, _, _ in _param_columns(kin)]
     K = len(num) - 1
     _check_hover_rows(path, num, col, pnames)
-    rec = FlightRecord(t_s=num[:, col["t_s"]],
+    rec = FlightRecord(t_s=num[:, col[TIME_COLUMN.name]],
                        states=num[:, [col[n] for n, _, _ in STATE_COLUMNS]],
                        params=num[:K, [col[n] for n in pnames]], mean_wrench_b=np.zeros((K, 6)))
-    wind = num[:, [col[n] for n, _, _ in _WIND]] if all(n in col for n, _, _ in _WIND) else None
+    wind_names = [n for n, _, _ in WIND_COLUMNS]
+    wind = num[:, [col[n] for n in wind_names]] if set(wind_names) <= set(col) else None
     return rec, wind, kin
 
 
@@ -479,14 +459,14 @@ def load_hover_run(path: str | Path) -> tuple[Any, np.ndarray | None, dict]:
                             "hover run, or its hover.csv or hover.nc")
     if p.suffix == ".nc":
         ds = open_dataset(p)
-        need = ["t_s", *(n for n, _, _ in STATE_COLUMNS)]
+        need = [TIME_COLUMN.name, *(n for n, _, _ in STATE_COLUMNS)]
         if "wingbeat" not in ds.dims or any(n not in ds for n in need):
             # a montecarlo.nc, or another program's file
             raise MfiInputError(f"{str(p)!r} is not a hover.nc of mfi hover (needs the "
                                 f"dimension wingbeat and the variables {', '.join(need)})")
         meta = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in ds.attrs.items()}
-        wind = np.stack([ds[n].values for n, _, _ in _WIND], axis=-1) if all(
-            n in ds for n, _, _ in _WIND) else None
+        wind = np.stack([ds[n].values for n, _, _ in WIND_COLUMNS], axis=-1) if all(
+            n in ds for n, _, _ in WIND_COLUMNS) else None
         return record_from_dataset(ds), wind, meta
     rec, wind, kin = read_hover_csv(p)
     meta: dict = {"kinematics": kin}

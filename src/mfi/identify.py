@@ -1,6 +1,6 @@
 """Identification of the wingbeat-averaged model: lift constant, torque maps Psi and the inverse.
 
-Paper section 5 (eqs. 9-10) and section 6 (eqs. 11-13).  On the model of MODEL.md the maps are
+Paper section 5 (eqs. 9-10) and section 6 (eqs. 11-13).  On the model of docs/spec.md the maps are
 identified by simulation, at rest and at the hover frequency ``f0``:
 
 * one-parameter sweeps of ``alpha_r``, ``alpha_l``, ``gamma`` over ``[-1, 1]`` and random
@@ -21,18 +21,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from mfi.averaging import lift_fit, mean_wrench_batch
+from mfi.averaging import lift_fit, mean_wrench, mean_wrench_batch
 from mfi.errors import MfiInputError
 from mfi.model import Model
 
 __all__ = ["TorqueMap", "IdentifiedModel", "InverseMap", "identify", "sweep_grid",
            "RHO_FREQUENCY", "LiftMaximum", "find_lift_maximum"]
 
-#: Relative frequency authority ``rho`` of eq. 13 (MODEL.md section 4).
+#: Relative frequency authority ``rho`` of eq. 13 (docs/spec.md section 4).
 RHO_FREQUENCY = 0.1
 #: Points of the fine roll table used by the inverse map.
 ROLL_TABLE_POINTS = 161
@@ -354,7 +354,6 @@ class LiftMaximum:
 
 def _with_amplitude(model: Model, upsilon_rad: float) -> Model:
     """``model`` on the ``paper`` kinematics with the preset's rotation amplitude replaced."""
-    from dataclasses import replace
 
     p = model.preset
     return replace(model, kinematics="paper",
@@ -371,9 +370,8 @@ def find_lift_maximum(model: Model, lo_rad: float = math.radians(20.0),
     point (to ``xatol_rad``).  Only the preset, the force switches and the numerics of
     ``model`` matter (its kinematics are replaced by eq. 8).
     """
-    from scipy.optimize import minimize_scalar
+    from scipy.optimize import minimize_scalar  # lazy: start-up time
 
-    from mfi.averaging import mean_wrench
 
     base = _with_amplitude(model, model.preset.wing.rotation_amplitude)
     f0 = lift_fit(base).f0_hz

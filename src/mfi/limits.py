@@ -21,10 +21,11 @@ import os
 import sys
 
 from mfi.errors import MfiInputError
+from mfi.slots import N_STATE
 
-#: Floats of the body state (:data:`mfi.body.STATE_SIZE`; not imported, so that the commands
-#: can check their inputs before numba is loaded).
-STATE_SIZE = 13
+#: Floats of the body state (from :mod:`mfi.slots`, which loads nothing: the commands check
+#: their inputs before numba is loaded).
+STATE_SIZE = N_STATE
 
 __all__ = ["MEMORY_FRACTION", "MAX_RUN_S", "MAX_RESUMABLE_RUN_S", "WARN_RUN_S", "COMPILED_WPS",
            "PYTHON_WPS", "MAX_SENSOR_RATE_HZ", "physical_memory_bytes", "flight_bytes",

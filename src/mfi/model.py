@@ -51,7 +51,7 @@ from mfi.slots import (  # noqa: E402,F401  (the slots of Model.packed, re-expor
 
 @dataclass(frozen=True)
 class AeroTerms:
-    """Which blade-element force terms are on (MODEL.md section 3)."""
+    """Which blade-element force terms are on (docs/spec.md section 3)."""
 
     translational: bool = True
     rotational: bool = True
@@ -91,16 +91,17 @@ class Model:
     terms : AeroTerms
         Force terms switched on.
     kinematics : str
-        Kinematics family: ``"paper"``, ``"antisymmetric"``, ``"stroke"`` or ``"fourier"``
-        (:data:`mfi.kinematics.FAMILIES`).
+        Kinematics family, a name in :data:`mfi.kinematics.FAMILIES` (``"paper"``,
+        ``"antisymmetric"``, ``"stroke"``, ``"fourier"``, ``"paper-liftmax"``).
     numerics : Numerics
         Time steps and span stations.
     wind_w : tuple of 3 float
         Constant wind velocity in W [m/s]; still air by default.
     fourier : FourierKinematics or None
-        Coefficients of the ``fourier`` family.  A ``fourier`` model given none takes those of
-        the preset (``[kinematics.fourier]``), else the symmetric eq. 8 wingbeat of the preset
-        (:meth:`FourierKinematics.eq8`); other families ignore them.
+        Coefficients of a family shaped by them (``fourier``).  Such a model given none takes
+        its family's :attr:`~mfi.kinematics.Family.coefficients` of the preset (for ``fourier``
+        the preset's ``[kinematics.fourier]``, else the symmetric eq. 8 wingbeat of the preset,
+        :meth:`FourierKinematics.eq8`); other families ignore them.
     lift_maximum_rad : float or None
         ``Upsilon*`` [rad], the identified lift maximum over the rotation amplitude, which a
         family with ``lift_max_nominal`` (``paper-liftmax``) flies as its nominal amplitude;
@@ -120,18 +121,15 @@ class Model:
     lift_maximum_rad: float | None = None
 
     def __post_init__(self) -> None:
-        family(self.kinematics)
+        fam = family(self.kinematics)
         if self.lift_maximum_rad is not None and not (
                 math.isfinite(self.lift_maximum_rad) and 0.0 < self.lift_maximum_rad < math.pi):
             raise MfiInputError(f"Model.lift_maximum_rad must be a rotation amplitude in (0, pi) "
                                 f"rad, got {self.lift_maximum_rad!r}")
         if self.fourier is not None and not isinstance(self.fourier, FourierKinematics):
             raise MfiInputError("Model.fourier must be a FourierKinematics")
-        if self.kinematics == "fourier" and self.fourier is None:
-            w = self.preset.wing
-            fk = self.preset.fourier or FourierKinematics.eq8(w.stroke_amplitude,
-                                                              w.rotation_amplitude)
-            object.__setattr__(self, "fourier", fk)
+        if fam.coefficients is not None and self.fourier is None:
+            object.__setattr__(self, "fourier", fam.coefficients(self.preset))
 
     @cached_property
     def packed(self) -> np.ndarray:
@@ -254,6 +252,6 @@ def span_quadrature(R: float, c_max: float, n: int) -> np.ndarray:
 
 
 def default_model(preset: str | Preset = "mfi", **kw) -> Model:
-    """The model of MODEL.md for a preset name, path or object, all terms on."""
+    """The model of docs/spec.md for a preset name, path or object, all terms on."""
     p = preset if isinstance(preset, Preset) else load_preset(preset)
     return Model(preset=p, **kw)

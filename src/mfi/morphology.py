@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import os
 import tomllib
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -212,7 +212,6 @@ class Preset:
 
     def with_changes(self, **parts: Any) -> Preset:
         """A copy with whole parts replaced, e.g. ``preset.with_changes(body=Body(...))``."""
-        from dataclasses import replace
 
         return replace(self, **parts)
 
@@ -360,15 +359,14 @@ def _check_amplitudes(wing: Wing, where: str) -> None:
 
 def _kinematics_section(table: Any, sources: dict[str, str], where: str) -> Any:
     """Parse ``[kinematics.fourier]`` into a :class:`mfi.kinematics.FourierKinematics`."""
-    from dataclasses import fields as dc_fields
 
-    from mfi.kinematics.fourier import FourierKinematics
+    from mfi.kinematics.fourier import FourierKinematics  # lazy: start-up time
 
     if not isinstance(table, dict) or set(table) != {"fourier"} \
             or not isinstance(table["fourier"], dict):
         raise MfiInputError(f"{where}: kinematics must hold one table [kinematics.fourier] of "
                             "tables {value, unit, source}")
-    known = [f.name for f in dc_fields(FourierKinematics)]
+    known = [f.name for f in fields(FourierKinematics)]
     extra = set(table["fourier"]) - set(known)
     if extra:
         raise MfiInputError(f"{where}: unknown key(s) {sorted(extra)} in [kinematics.fourier]; "

@@ -1,16 +1,20 @@
-"""Figures (the only module that imports matplotlib; it uses the headless Agg backend)."""
+"""Figures (with :mod:`mfi.animation`, the only modules that import matplotlib).
+
+Each figure is a :class:`matplotlib.figure.Figure` drawn by its own Agg canvas (headless), not a
+pyplot figure: importing this module leaves the user's matplotlib backend and pyplot's list of
+open figures alone.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from mfi.io import save_figure_atomic  # noqa: E402
+from mfi.io import save_figure_atomic
+from mfi.slots import POS0, QUAT
 
 __all__ = ["save", "forces_figure", "hover_figure", "basin_figure", "basin_study_figure",
            "authority_figure", "wind_figure", "break_wraps", "AUTHORITY_NOISE_UNM",
@@ -30,17 +34,22 @@ _AUTHORITY_FLOOR_UNM = 0.1
 _AUTHORITY_FLOOR_PCT = 0.5
 
 
+def _subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], **kwargs):
+    """``(fig, axes)`` as :func:`matplotlib.pyplot.subplots` gives them, on an Agg canvas of
+    the figure's own (``kwargs``: ``sharex``, ``sharey``, ``gridspec_kw``)."""
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(nrows, ncols, **kwargs)
+
+
 def save(fig, path: str | Path) -> Path:
-    """Save ``fig`` as PNG atomically and close it."""
-    try:
-        return save_figure_atomic(fig, path)
-    finally:
-        plt.close(fig)
+    """Save ``fig`` as PNG atomically (a figure of this module needs no closing)."""
+    return save_figure_atomic(fig, path)
 
 
 def forces_figure(res):
     """Paper Fig. 2: body forces [mN] and torques [uN m] with the per-wingbeat means."""
-    fig, axes = plt.subplots(2, 3, figsize=(11, 5.5), sharex=True)
+    fig, axes = _subplots(2, 3, figsize=(11, 5.5), sharex=True)
     t_ms = res.t_s * 1e3
     labels = ["$f_x$", "$f_y$", "$f_z$", r"$\tau_x$ (roll)", r"$\tau_y$ (pitch)",
               r"$\tau_z$ (yaw)"]
@@ -69,9 +78,9 @@ def forces_figure(res):
 
 def lift_roll_figure(ident, model):
     """Paper Fig. 4: roll torque against gamma (left), mean lift against frequency (right)."""
-    from mfi.averaging import lift_fit
+    from mfi.averaging import lift_fit  # lazy: start-up time
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (a, b) = _subplots(1, 2, figsize=(11, 4.2))
     g, tau = ident.roll_table[:, 0], ident.roll_table[:, 1]
     a.plot(g, tau * 1e6, "C0-", lw=2, label=r"simulated, $\alpha_r=\alpha_l=0$")
     r = ident.sweeps["random"]
@@ -101,7 +110,7 @@ def lift_roll_figure(ident, model):
 
 def pitch_yaw_figure(ident):
     """Paper Fig. 5: mean pitch and yaw torque against alpha_r and alpha_l, with the fits."""
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, axes = _subplots(1, 2, figsize=(11, 4.2))
     tm = ident.torque_map
     for ax, j, name, (cr, cl) in ((axes[0], 8, "pitch", (tm.a21, tm.a22)),
                                   (axes[1], 9, "yaw", (tm.a11, tm.a12))):
@@ -125,7 +134,7 @@ def pitch_yaw_figure(ident):
 
 def validation_figure(val):
     """Paper Fig. 6: per-wingbeat mean torques, free flight against the map."""
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    fig, axes = _subplots(3, 1, figsize=(9, 7), sharex=True)
     k = np.arange(len(val.simulated))
     for i, (ax, name) in enumerate(zip(axes, ("roll", "pitch", "yaw"), strict=True)):
         kk = np.append(k, len(k))  # close the last wingbeat's step
@@ -184,17 +193,17 @@ def hover_figure(res, meta: dict | None = None):
     suite; without ``meta`` the sensor suite of ``res.sensing`` (the true state if None).
     Angles that wrap at +-180 deg are drawn with a break, not a vertical line.
     """
-    from mfi.body import euler_from_quat
-    from mfi.kinematics import family
+    from mfi.kinematics import family  # lazy: start-up time
+    from mfi.rotations import euler_from_quat  # lazy: start-up time
 
     rec = res.record
     t_ms = rec.t_s * 1e3
-    eul = np.degrees(euler_from_quat(rec.states[:, 6:10]))
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9.4), sharex=True,
+    eul = np.degrees(euler_from_quat(rec.states[:, QUAT]))
+    fig, axes = _subplots(4, 1, figsize=(9, 9.4), sharex=True,
                              gridspec_kw={"height_ratios": [2, 2, 1.2, 1]})
     mk = "o" if len(t_ms) == 1 else None  # a single state (no wingbeat) shows as a dot
     for i, lab in enumerate(("x", "y", "z")):
-        axes[0].plot(t_ms, rec.states[:, i] * 1e3, marker=mk, label=lab)
+        axes[0].plot(t_ms, rec.states[:, POS0 + i] * 1e3, marker=mk, label=lab)
     axes[0].set_ylabel("position [mm]")
     for i, lab in enumerate(("roll", "pitch", "yaw")):
         axes[1].plot(*break_wraps(t_ms, eul[:, i]), marker=mk, label=lab)
@@ -248,7 +257,7 @@ def basin_figure(rows, spec):
     pos = np.array([np.linalg.norm([float(r[k]) for k in ("x0_mm", "y0_mm", "z0_mm")])
                     for r in rows])
     ok = np.array([r["recovered"] == "1" for r in rows])
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.3))
+    fig, (a, b) = _subplots(1, 2, figsize=(11, 4.3))
     # hollow circles under crosses: flights that start at (nearly) the same point stay visible
     a.scatter(att[ok], pos[ok], s=14, facecolors="none", edgecolors="C2", linewidths=0.8,
               label=f"recovered ({ok.sum()})")
@@ -283,7 +292,7 @@ def basin_study_figure(result: dict):
     labels = list(dict.fromkeys(r["label"] for r in result["runs"]))
     # side by side within a bin: at most a third of the bin's width across all series
     shift = np.min(np.diff(e)) / 3.0 / max(len(labels), 1)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), sharey=True)
+    fig, axes = _subplots(1, 2, figsize=(11, 4.6), sharey=True)
     for ax, moving in zip(axes, (False, True), strict=True):
         for r in (r for r in result["runs"] if r["moving"] == moving):
             i = labels.index(r["label"])
@@ -335,10 +344,10 @@ def authority_figure(auth):
     range, the parameter axes carry their units, and the three torques have their own line
     styles so that coinciding ones (two zeros) both show.
     """
-    from mfi.kinematics import family
+    from mfi.kinematics import family  # lazy: start-up time
 
     fam = family(auth.kinematics)
-    fig, axes = plt.subplots(1, 3, figsize=(12.5, 4.2), sharey=True)
+    fig, axes = _subplots(1, 3, figsize=(12.5, 4.2), sharey=True)
     w0 = auth.neutral_wrench
     handles = []
     for ax, (name, rows) in zip(axes, auth.sweeps.items(), strict=True):
@@ -377,7 +386,7 @@ def wind_figure(study: dict):
     """
     rows = study["results"]
     cfg = study["config"]
-    fig, ax = plt.subplots(1, 3, figsize=(15, 5.2))
+    fig, ax = _subplots(1, 3, figsize=(15, 5.2))
     n = max(len(rows), 1)
     axes_marker = {a: _MARKERS[i % len(_MARKERS)] for i, a in enumerate(cfg["gust_axes"])}
     dur_style = {d: _STYLES[i % len(_STYLES)] for i, d in enumerate(cfg["gust_durations_s"])}
@@ -428,7 +437,7 @@ def presets_validation_figure(rows):
     frequency (right)."""
     names = [r.preset for r in rows]
     x = np.arange(len(rows))
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (a, b) = _subplots(1, 2, figsize=(10, 4))
     lw = [r.lift_over_weight for r in rows]
     bars = a.bar(x, lw, color="C0")
     a.axhline(1.0, color="k", lw=1, ls="--", label="hover: lift = weight")

@@ -1,4 +1,4 @@
-"""Quasi-steady blade-element aerodynamics of the wing pair (MODEL.md section 3).
+"""Quasi-steady blade-element aerodynamics of the wing pair (docs/spec.md section 3).
 
 :mod:`mfi.aero.kernels` holds the compiled kernel used by the simulator;
 :mod:`mfi.aero.reference` an independent plain-numpy implementation of the same equations used to

@@ -1,10 +1,11 @@
 """Compiled blade-element kernel: per-wing, per-term body wrench at one instant.
 
-Conventions of MODEL.md sections 2-3.  Wing index 0 is the right wing (side sign ``s = -1``),
+Conventions of docs/spec.md sections 2-3.  Wing index 0 is the right wing (side sign ``s = -1``),
 1 the left (``s = +1``); term index 0 translational (lift + drag), 1 rotational, 2 added mass.
 Forces act on the rotation axis at ``h + r e_span``; torques are about the centre of mass, in B.
-The ``fourier`` family, whose wings also leave the stroke plane (deviation), takes a general path
-(:func:`wing_frame`, ``docs/kinematics.md``); every other family keeps the code of MODEL.md 3.
+A family whose wings also leave the stroke plane (deviation: ``fourier``,
+:attr:`mfi.kinematics.Family.wing_with_deviation`) takes a general path (:func:`wing_frame`,
+``docs/kinematics.md``); every other family keeps the code of docs/spec.md section 3.
 """
 
 from __future__ import annotations
@@ -12,15 +13,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from mfi.body import cross, rotate_inv
-from mfi.kinematics import wing_kinematics
-from mfi.kinematics.fourier import FOURIER, fourier_angles
+from mfi.jit import njit
+from mfi.kinematics import has_deviation, wing_kinematics, wing_kinematics_deviation
+from mfi.rotations import cross, rotate_inv
 from mfi.slots import (
     I_AM,
     I_DH,
-    I_KIN,
     I_RHO,
     I_ROT,
     I_TRANS,
@@ -30,6 +29,9 @@ from mfi.slots import (
     I_X0,
     I_XH,
     I_ZH,
+    OMEGA0,
+    QUAT0,
+    VEL0,
 )
 
 __all__ = ["WING_NAMES", "TERM_NAMES", "wing_wrench", "wrench_terms", "wing_frame"]
@@ -38,7 +40,6 @@ WING_NAMES = ("right", "left")
 TERM_NAMES = ("translational", "rotational", "added_mass")
 
 _DEG = math.pi / 180.0
-_FOURIER = FOURIER.code
 
 
 @njit(cache=True)
@@ -55,7 +56,7 @@ def wing_axes(phi, th, s):
     """Unit vectors of one wing in B for stroke ``phi``, rotation ``th`` and side sign ``s``.
 
     Returns ``(es, ef, le, dle, n)``: span, stroke tangent (its x, y parts; z is 0), leading
-    edge, ``d e_LE / d th`` and normal ``e_span x e_LE``, each a tuple (MODEL.md section 2).
+    edge, ``d e_LE / d th`` and normal ``e_span x e_LE``, each a tuple (docs/spec.md section 2).
     """
     sp, cp = math.sin(phi), math.cos(phi)
     st, ct = math.sin(th), math.cos(th)
@@ -120,7 +121,7 @@ def wing_wrench(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out):
     out : array, shape (2, 3, 6)
         Overwritten.
     """
-    if int(P[I_KIN]) == _FOURIER:
+    if has_deviation(P):
         _wing_wrench_general(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out)
         return
     rho = P[I_RHO]
@@ -219,19 +220,19 @@ def wing_frame(phi, dphi, ddphi, th, dth, ddth, vt, dvt, ddvt, s):
 
 @njit(cache=True)
 def _wing_wrench_general(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out):
-    """:func:`wing_wrench` for kinematics with stroke-plane deviation (the ``fourier`` family).
+    """:func:`wing_wrench` for kinematics with stroke-plane deviation (``fourier``).
 
     Element velocity ``r d e_span/dt``; pitch-up rate ``omega_p = (d e_LE/dt) . n_F``; added
     mass from the mid-chord point ``h + r e_span - (c/4) e_LE``: ``v_n = (r de_span - (c/4)
     de_LE) . n`` and ``vdot_n = (r dde_span - (c/4) dde_LE) . n + (r de_span - (c/4) de_LE)
-    . dn``.  At zero deviation these are MODEL.md section 3.
+    . dn``.  At zero deviation these are docs/spec.md section 3.
     """
     rho = P[I_RHO]
     on_tr, on_rot, on_am = P[I_TRANS], P[I_ROT], P[I_AM]
     c_rot = math.pi * (0.75 - P[I_X0])
     for wing in range(2):
         s = -1.0 if wing == 0 else 1.0
-        a = fourier_angles(t, u, P, wing)
+        a = wing_kinematics_deviation(t, u, P, wing)
         es, des, ddes, le, dle, ddle, n, dn = wing_frame(a[0], a[1], a[2], a[3], a[4], a[5],
                                                          a[6], a[7], a[8], s)
         dle_n = _dot(dle, n)
@@ -287,10 +288,10 @@ def state_wrench(t, x, u, P, span, scratch, vw0=0.0, vw1=0.0, vw2=0.0):
     ``vw0, vw1, vw2`` is the wind velocity in W [m/s] added to the model's steady wind
     (``P[I_WIND_X:I_WIND_Z + 1]``); the body moves through the air at ``v - v_wind``.
     """
-    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
-    vb0, vb1, vb2 = rotate_inv(qw, qx, qy, qz, x[3] - (P[I_WIND_X] + vw0),
-                               x[4] - (P[I_WIND_Y] + vw1), x[5] - (P[I_WIND_Z] + vw2))
-    wing_wrench(t, vb0, vb1, vb2, x[10], x[11], x[12], u, P, span, scratch)
+    qw, qx, qy, qz = x[QUAT0], x[QUAT0 + 1], x[QUAT0 + 2], x[QUAT0 + 3]
+    vb0, vb1, vb2 = rotate_inv(qw, qx, qy, qz, x[VEL0] - (P[I_WIND_X] + vw0),
+                               x[VEL0 + 1] - (P[I_WIND_Y] + vw1), x[VEL0 + 2] - (P[I_WIND_Z] + vw2))
+    wing_wrench(t, vb0, vb1, vb2, x[OMEGA0], x[OMEGA0 + 1], x[OMEGA0 + 2], u, P, span, scratch)
     w0 = w1 = w2 = w3 = w4 = w5 = 0.0
     for i in range(2):
         for k in range(3):

@@ -1,6 +1,6 @@
 """Plain-numpy reference implementation of the flight physics (slow, independent of the kernels).
 
-Written from MODEL.md a second time, in a different form from :mod:`mfi.aero.kernels` and
+Written from docs/spec.md a second time, in a different form from :mod:`mfi.aero.kernels` and
 :mod:`mfi.sim`: wing orientation from rotation matrices, span stations vectorised with numpy,
 rigid-body equations with rotation matrices and ``np.cross``, RK4 in Python.  It exists to test
 the compiled kernels and as the baseline of ``mfi bench``; it is not used in production paths.
@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 
-from mfi.body import rotation_matrix
+from mfi.kinematics import FAMILIES
+from mfi.rotations import rotation_matrix
 from mfi.slots import (
     I_AM,
     I_DH,
@@ -33,6 +34,10 @@ from mfi.slots import (
     I_XH,
     I_ZH,
     N_FOURIER_HARMONICS,
+    OMEGA,
+    QUAT,
+    QUAT0,
+    VEL,
 )
 
 __all__ = ["wrench_terms_reference", "wingbeat_reference", "simulate_reference"]
@@ -67,26 +72,35 @@ def _wing_angles(t, f, Phi, alpha, ups, phi0=0.0):
     return phi, dphi, ddphi, th, dth, ddth
 
 
+def _family(P):
+    """The kinematics family of the packed model ``P``."""
+    return FAMILIES.by_code(int(P[I_KIN])).value
+
+
 def _family_angles(t, params, P, wing):
     """Angles of wing 0 (right) or 1 (left), written from the family definitions again.
 
-    (The fourier family, code 3, takes :func:`_wrench_terms_deviation` instead.)
+    A second implementation must know each family by its definition, so this one names them;
+    a family it does not know flies its own compiled angles (not independent).  (``fourier``
+    takes :func:`_wrench_terms_deviation` instead.)
     """
-    code, ups0, Phi = int(P[I_KIN]), P[I_UPS0], P[I_PHI]
-    if code == 2:  # stroke: (phi0, dPhi, kappa, f)
+    fam, ups0, Phi = _family(P), P[I_UPS0], P[I_PHI]
+    if fam.name == "stroke":  # (phi0, dPhi, kappa, f)
         side = (1.0, -1.0)[wing]
         return _wing_angles(t, params[3], Phi + side * params[1], side * params[2], ups0,
                             phi0=params[0])
     g = params[2]
-    if code == 0:
+    if fam.name in ("paper", "paper-liftmax"):  # eq. 8 as printed, the ramp
         ups = (ups0 + math.pi / 8 * max(g, 0.0), ups0 + math.pi / 8 * max(-g, 0.0))
-    else:
+    elif fam.name == "antisymmetric":
         ups = (ups0 + math.pi / 8 * g, ups0 - math.pi / 8 * g)
+    else:
+        return fam.wing(t, np.asarray(params, dtype=float), P, wing)
     return _wing_angles(t, params[3], Phi, params[wing], ups[wing])
 
 
 def _quasi_steady(u, e_span, e_LE, n, le_rate, c, dr, rho, x0):
-    """Translational and rotational force of the span stations (MODEL.md section 3).
+    """Translational and rotational force of the span stations (docs/spec.md section 3).
 
     ``u`` (M, 3) element velocities through the air; ``le_rate`` (3,) the time derivative of
     ``e_LE`` due to the wing's own rotation, whose component along ``n_F`` is the pitch-up rate.
@@ -125,7 +139,7 @@ def wrench_terms_reference(t, v_b, omega_b, params, packed, span) -> np.ndarray:
     ``v_b`` is the body velocity relative to the air in B [m/s], ``omega_b`` the body rate.
     """
     P = packed
-    if int(P[I_KIN]) == 3:
+    if _family(P).name == "fourier":
         return _wrench_terms_deviation(t, v_b, omega_b, params, P, span)
     rho, x0 = P[I_RHO], P[I_X0]
     sw = P[[I_TRANS, I_ROT, I_AM]]
@@ -215,14 +229,14 @@ def _wrench_terms_deviation(t, v_b, omega_b, params, P, span):
 
 def _derivative(t, x, params, packed, span, wind_w):
     P = packed
-    R = rotation_matrix(x[6:10])
-    v_b = R.T @ (x[3:6] - P[I_WIND_X:I_WIND_Z + 1] - wind_w)
-    w = wrench_terms_reference(t, v_b, x[10:13], params, P, span).sum(axis=(0, 1))
+    R = rotation_matrix(x[QUAT])
+    v_b = R.T @ (x[VEL] - P[I_WIND_X:I_WIND_Z + 1] - wind_w)
+    w = wrench_terms_reference(t, v_b, x[OMEGA], params, P, span).sum(axis=(0, 1))
     inertia = np.diag(P[I_IXX:I_IZZ + 1])
-    omega = x[10:13]
-    qw, qv = x[6], x[7:10]
+    omega = x[OMEGA]
+    qw, qv = x[QUAT0], x[QUAT0 + 1:QUAT.stop]
     dq = 0.5 * np.concatenate([[-qv @ omega], qw * omega + np.cross(qv, omega)])
-    dx = np.concatenate([x[3:6], R @ w[:3] / P[I_MASS] - np.array([0, 0, P[I_G]]), dq,
+    dx = np.concatenate([x[VEL], R @ w[:3] / P[I_MASS] - np.array([0, 0, P[I_G]]), dq,
                          np.linalg.solve(inertia, w[3:] - np.cross(omega, inertia @ omega))])
     return dx, w
 
@@ -250,7 +264,7 @@ def wingbeat_reference(x, params, packed, span, n_steps, wind=None, t_start=0.0
         k3, w3 = d(t + h / 2, x + h / 2 * k2)
         k4, w4 = d(t + h, x + h * k3)
         x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        x[6:10] /= np.linalg.norm(x[6:10])
+        x[QUAT] /= np.linalg.norm(x[QUAT])
         acc += (w1 + 2 * w2 + 2 * w3 + w4) / 6.0
     return x, acc / n_steps
 

@@ -23,6 +23,7 @@ from mfi.cli import model as _model_commands  # noqa: E402,F401  isort: skip
 from mfi.cli import flight as _flight_commands  # noqa: E402,F401  isort: skip
 from mfi.cli import studies as _study_commands  # noqa: E402,F401  isort: skip
 from mfi.cli.model import _identify_lines  # noqa: E402,F401  isort: skip
+from mfi.codehash import kernels_cold
 
 __all__ = ["app", "main"]
 
@@ -42,10 +43,9 @@ def _root(version: Annotated[bool, typer.Option(
 
 def _compile_notice(args: list[str]) -> None:
     """One line on stderr when the kernels of this code version are not compiled yet."""
-    from mfi.codehash import kernels_cold
 
     asks_help = not args or any(a in ("-h", "--help", "--version") for a in args)
-    if kernels_cold() and not asks_help:
+    if not asks_help and kernels_cold():  # help and --version hash nothing
         sys.stderr.write("mfi: compiling the numerical kernels on first use (10 s to a minute, "
                          "once per installed version)\n")
 

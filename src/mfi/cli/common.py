@@ -5,12 +5,31 @@ from __future__ import annotations
 import json
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    Progress,
+    SpinnerColumn,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
+from mfi.controllers import CONTROLLER_BUILDERS, DEFAULT_CONTROLLER
+from mfi.disturbances.spec import DisturbanceSpec
 from mfi.errors import MfiInputError
+from mfi.experiments.basin import default_runs
+from mfi.experiments.montecarlo_spec import MonteCarloSpec
+from mfi.limits import check_count, check_flights
+from mfi.morphology import hover_problems, no_hover_orbit, plausibility_warnings
+from mfi.sensing.estimators import ESTIMATORS
+from mfi.sensing.suites import SUITES, get_suite
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   rich_markup_mode=None,
@@ -52,18 +71,15 @@ def _model(preset: str, hover: bool = True, **kw):
     fly or trim, before they start; ``mfi forces`` evaluates any wingbeat and ``mfi animate``
     draws a run already flown, and they pass False.
     """
-    from dataclasses import replace
 
-    from mfi.cache import resolve_lift_maximum
-    from mfi.model import default_model
-    from mfi.morphology import hover_problems, no_hover_orbit, plausibility_warnings
+    from mfi.cache import resolve_lift_maximum  # lazy: start-up time
+    from mfi.model import default_model  # lazy: start-up time
 
     model = default_model(preset, **kw)
     warnings, errors = plausibility_warnings(model.preset), []
     if hover:
-        import numpy as np
 
-        from mfi.averaging import lift_fit
+        from mfi.averaging import lift_fit  # lazy: start-up time
 
         # the nominal wingbeat (paper eq. 8) of the preset, whatever family is flown later;
         # a lift of the wrong sign would make the fit's square root warn
@@ -72,7 +88,7 @@ def _model(preset: str, hover: bool = True, **kw):
         errors, more = hover_problems(model.preset, a)
         warnings += more
         if not errors:
-            from mfi.sim.trim import find_trim
+            from mfi.sim.trim import find_trim  # lazy: start-up time
 
             # the orbit of the lqr's default family (tens of ms)
             try:
@@ -125,15 +141,6 @@ class _Progress:
     """
 
     def __init__(self, label: str, enabled: bool = True, console=None):
-        from rich.console import Console
-        from rich.progress import (
-            BarColumn,
-            Progress,
-            SpinnerColumn,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
 
         self._p = Progress(SpinnerColumn(), TextColumn(label), BarColumn(),
                            TextColumn("{task.fields[count]}"), TimeElapsedColumn(),
@@ -154,14 +161,24 @@ class _Progress:
         self._p.update(self._task, completed=done, total=total, count=f"{done}/{total}")
 
 
+#: ``mfi.kinematics.FAMILIES.help()`` written out, since importing the registry would load numba
+#: before any input is checked; tests/test_kinematics_registry.py holds the two equal
+_FAMILIES_HELP = (
+    "paper: paper eq. 8: flip timing alpha_r, alpha_l (pitch, yaw), rotation amplitude gamma "
+    "(roll), frequency f (lift); antisymmetric: paper eq. 8 with gamma raising one wing's "
+    "rotation amplitude and lowering the other's (a monotone roll map); stroke: mean stroke "
+    "offset phi0 (pitch), differential stroke amplitude dPhi (roll), antisymmetric flip timing "
+    "kappa (yaw), frequency f (lift); fourier: Fourier series of stroke, deviation and rotation "
+    "(measured kinematics), steered as stroke: phi0 (pitch), dPhi (roll), kappa (yaw), f "
+    "(lift); paper-liftmax: paper eq. 8 about the model's lift maximum: nominal rotation "
+    "amplitude identified as the amplitude of largest mean lift.")
 RollOpt = Annotated[str, typer.Option("--kinematics", "--roll-parameterization",
-                                      help="Kinematics family: paper, antisymmetric, stroke, "
-                                           "fourier or paper-liftmax (--roll-parameterization "
-                                           "is its former name).")]
+                                      help="Kinematics family (--roll-parameterization is its "
+                                           "former name): " + _FAMILIES_HELP)]
 KinOpt = Annotated[str | None, typer.Option(
-    "--kinematics", help="Kinematics family: stroke (the default for lqr), antisymmetric, "
-                         "paper, fourier or paper-liftmax (paper and paper-monotone fly paper "
-                         "only, paper-stroke stroke, paper-tuned paper-liftmax).")]
+    "--kinematics", help="Kinematics family (stroke by default for lqr; paper and "
+                         "paper-monotone fly paper only, paper-stroke stroke, paper-tuned "
+                         "paper-liftmax): " + _FAMILIES_HELP)]
 
 
 
@@ -217,9 +234,7 @@ def _once(values, option: str, example: str) -> str | None:
 def _disturbance(seed: int, wind_mps, gust, turbulence, raindrop, rain, disturbance):
     """The :class:`~mfi.disturbances.spec.DisturbanceSpec` of the disturbance flags; its
     warnings (:meth:`~mfi.disturbances.spec.DisturbanceSpec.warnings`) go to stderr."""
-    from dataclasses import replace
 
-    from mfi.disturbances.spec import DisturbanceSpec
 
     wind_mps = _once(wind_mps, "--wind-mps", _EXAMPLES["--wind-mps"])
     gust = _once(gust, "--gust", "x,1.0,0.05,0.1")
@@ -280,33 +295,30 @@ def _check_attitude(att: tuple[float, float, float]) -> None:
                             "[-90, 90] deg; e.g. --attitude-deg 30,-45,60")
 
 
+# made from the registries, which load no sensor model (numba) until a suite is built
 SensorsOpt = Annotated[str, typer.Option(
-    "--sensors", help="Sensor suite: ideal (the true state, default), mocap (motion capture and "
-                      "gyro), onboard (halteres, ocelli, compass, optic flow, ToF altitude), or "
-                      "a suite file FILE.toml.", metavar="NAME|FILE.toml")]
+    "--sensors", help="Sensor suite: a suite file FILE.toml (an example: "
+                      "mfi/sensing/suite_files/example.toml) or a name, "
+                      + SUITES.help(default="ideal"),
+    metavar="NAME|FILE.toml")]
 EstimatorOpt = Annotated[str | None, typer.Option(
-    "--estimator", help="State estimator the controller flies on (default: the suite's own; "
-                        "full-state, mocap-gyro, and those of mfi.sensing.estimators).",
-    metavar="NAME")]
+    "--estimator", help="State estimator the controller flies on (default: the suite's own): "
+                        + ESTIMATORS.help(), metavar="NAME")]
 
 
 ControllerOpt = Annotated[str | None, typer.Option(
-    help="Controller: lqr (the default), lqr-velocity (no horizontal position feedback: the "
-         "default for a suite without absolute position, such as onboard), paper, "
-         "paper-monotone, paper-stroke, paper-tuned, large-basin.")]
+    help="Controller: " + CONTROLLER_BUILDERS.help(default=DEFAULT_CONTROLLER))]
 
 
 def _controller(controller: str | None, suite) -> str:
     """``--controller``, or the default for the suite when none is named."""
-    from mfi.sensing.metrics import default_controller
+    from mfi.sensing.metrics import default_controller  # lazy: start-up time
 
     return controller if controller is not None else default_controller(suite.sensors)
 
 
 def _suite(sensors: str, estimator: str | None):
     """The suite of ``--sensors``, checked with ``--estimator`` before anything runs."""
-    from mfi.sensing.estimators import ESTIMATORS
-    from mfi.sensing.suites import get_suite
 
     suite = get_suite(sensors)
     name = suite.default_estimator() if estimator is None else estimator
@@ -349,7 +361,7 @@ def _check_format(fmt: str) -> None:
     if fmt not in ("csv", "netcdf"):
         raise MfiInputError(f"--format must be csv or netcdf, got {fmt!r}")
     if fmt == "netcdf":
-        from mfi.dataset import require_netcdf
+        from mfi.dataset import require_netcdf  # lazy: start-up time
 
         require_netcdf()
 
@@ -362,7 +374,6 @@ def _check_flight_work(wingbeats: int, suite, estimator: str | None, model, dist
     """The work limits (:mod:`mfi.limits`) of ``flights`` flights of ``wingbeats`` under
     ``suite`` and the disturbance ``dist``, before anything is allocated; returns the estimated
     duration [s].  ``options`` names the inputs in the message (default ``--wingbeats N``)."""
-    from mfi.limits import check_count, check_flights
 
     check_count("--wingbeats", wingbeats)
     python = not (suite.ideal and (estimator or suite.default_estimator()) == "full-state")
@@ -379,7 +390,6 @@ def _check_batch_work(n: int, chunk: int, wingbeats: int, suite, estimator: str 
     """The work limits of ``runs`` Monte Carlo runs of ``n`` flights, ``chunk`` of them in
     memory at once (``--n``, ``--chunk``, ``--wingbeats``); returns the estimated duration.
     ``resumable``: one ``mfi montecarlo`` run, whose length is only warned about."""
-    from mfi.limits import check_count
 
     check_count("--n", n)
     check_count("--chunk", chunk)
@@ -392,9 +402,6 @@ def _check_batch_work(n: int, chunk: int, wingbeats: int, suite, estimator: str 
 def _check_basin_work(n: int, wingbeats: int, model) -> float:
     """The work limits of ``mfi basin``: two Monte Carlo runs (at rest, moving) of ``n``
     flights per controller of :func:`mfi.experiments.basin.default_runs`, in default chunks."""
-    from mfi.experiments.basin import default_runs
-    from mfi.experiments.montecarlo import MonteCarloSpec
-    from mfi.sensing.suites import get_suite
 
     return _check_batch_work(n, MonteCarloSpec.chunk, wingbeats, get_suite("ideal"), None, model,
                              runs=2 * len(default_runs()))

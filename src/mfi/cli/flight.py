@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 import sys
 from pathlib import Path
@@ -41,7 +42,12 @@ from mfi.cli.common import (
     _triple,
     app,
 )
+from mfi.cli.options import dataclass_parameters, field_values, option_parameter, with_parameters
 from mfi.errors import MfiInputError
+from mfi.experiments.montecarlo_spec import MonteCarloSpec, RunOptions
+from mfi.io import claim_output, output_run
+from mfi.limits import check_animation, check_count, check_flights, check_seconds
+from mfi.sensing.suites import sensing_setup
 
 
 @app.command()
@@ -81,15 +87,14 @@ def hover(preset: PresetOpt = "mfi",
     _check_flight_work(wingbeats, suite, estimator, model, dist)
     # imported after the checks above: the flight modules load numba and scipy (seconds), and
     # a bad option should be answered at once
-    from mfi.controllers import build_controller
-    from mfi.experiments.hover import (
+    from mfi.controllers import build_controller  # lazy: start-up time
+    from mfi.experiments.hover import (  # lazy: start-up time
         CHATTER_ROWS,
         flight_span_s,
         run_description,
         run_hover,
         write_hover,
     )
-    from mfi.io import output_run
 
     # the folder is held from here to the last file: another command's folder is refused
     # before the flight, and a second hover run into it while this one flies
@@ -97,7 +102,6 @@ def hover(preset: PresetOpt = "mfi",
         with _Progress("identifying torque maps", enabled=sys.stderr.isatty()) as bar:
             ctl, fly_model, f0 = build_controller(controller, model, progress=bar,
                                                   kinematics=kinematics)
-        from mfi.sensing.suites import sensing_setup
 
         sense = sensing_setup(suite, estimator, fly_model, ctl)
         with _Progress(f"flying {wingbeats} wingbeats", enabled=sys.stderr.isatty()):
@@ -149,7 +153,7 @@ def _check_video(fmts) -> None:
     """MP4 needs ffmpeg from imageio-ffmpeg: a one-line error before anything runs."""
     if "mp4" in fmts:
         try:
-            import imageio_ffmpeg  # noqa: F401
+            import imageio_ffmpeg  # lazy: optional dependency  # noqa: F401
         except ImportError:
             raise MfiInputError('MP4 output needs imageio-ffmpeg: pip install "mfi[video]" (or '
                                 'choose --format gif)') from None
@@ -157,7 +161,7 @@ def _check_video(fmts) -> None:
 
 def _animate(rec, model, wind_w, out_path: Path, meta: dict, fmts=("gif", "mp4"), **kw) -> dict:
     """The animation of a hover run (:func:`mfi.animation.write_animation`)."""
-    from mfi.animation import write_animation
+    from mfi.animation import write_animation  # lazy: start-up time
 
     title = (f"{meta.get('preset', model.preset.name)}: controller {meta.get('controller', '?')}"
              f", {model.kinematics} kinematics; status {meta.get('status', 'ok')}")
@@ -221,10 +225,8 @@ def animate(
         as_json: JsonOpt = False) -> None:
     """3-D animation of a hover run: the body, both wings flapping, the centre-of-mass trail
     and a clock (GIF and MP4)."""
-    from mfi.animation import plan_frames
-    from mfi.dataset import load_hover_run
-    from mfi.io import claim_output, output_run
-    from mfi.limits import check_animation
+    from mfi.animation import plan_frames  # lazy: start-up time
+    from mfi.dataset import load_hover_run  # lazy: start-up time
 
     check_animation(frames_per_wingbeat, stride, fps)  # mfi.limits, before the run is read
     fmts = _video_formats(fmt)
@@ -271,9 +273,8 @@ def bench(preset: PresetOpt = "mfi",
           as_json: JsonOpt = False) -> None:
     """Wingbeats per second of the lqr controller: one flight, a batch on all cores, the
     plain numpy reference."""
-    from mfi.controllers import build_controller
-    from mfi.experiments.bench import MEASUREMENTS, run_bench
-    from mfi.limits import check_count, check_flights, check_seconds
+    from mfi.controllers import build_controller  # lazy: start-up time
+    from mfi.experiments.bench import MEASUREMENTS, run_bench  # lazy: start-up time
 
     check_count("--flights", flights)
     check_count("--wingbeats", wingbeats)
@@ -298,75 +299,54 @@ def bench(preset: PresetOpt = "mfi",
         f"{r['scalar_limit_over_batch']:.1f}x below)"])
 
 
-@app.command()
-def montecarlo(preset: PresetOpt = "mfi",
-               n: Annotated[int, typer.Option("--n", help="Number of flights.")] = 1000,
-               seed: Annotated[int, typer.Option(help="Seed of the random draws and of the "
-                                                 "sensor noise.")] = 0,
-               max_position_mm: Annotated[float, typer.Option(
-                   "--max-position-mm", help="Each initial position component in +-this.")] = 40.0,
-               max_attitude_deg: Annotated[float, typer.Option(
-                   "--max-attitude-deg", help="Each initial Euler angle in +-this.")] = 60.0,
-               attitude_sampling: Annotated[str, typer.Option(
-                   "--attitude-sampling", help="euler (each angle in +-max-attitude-deg) or "
-                   "uniform (uniform random rotations).")] = "euler",
-               max_speed_mps: Annotated[float, typer.Option(
-                   "--max-speed-mps", help="Each initial velocity component in +-this.")] = 0.0,
-               max_rate_radps: Annotated[float, typer.Option(
-                   "--max-rate-radps", help="Each initial body rate in +-this.")] = 0.0,
-               mass_error_pct: Annotated[float, typer.Option(
-                   "--mass-error-pct", help="Flight mass off by up to +-this percent.")] = 0.0,
-               inertia_error_pct: Annotated[float, typer.Option(
-                   "--inertia-error-pct", help="Each principal inertia off by up to +-this "
-                   "percent.")] = 0.0,
-               wingbeats: Annotated[int, typer.Option(help="Wingbeats per flight.")] = 200,
-               controller: ControllerOpt = None,
-               kinematics: KinOpt = None,
-               wind_mps: WindOpt = None, gust: GustOpt = None, turbulence: TurbOpt = None,
-               raindrop: DropOpt = None, rain: RainOpt = None, disturbance: DistOpt = None,
-               sensors: SensorsOpt = "ideal", estimator: EstimatorOpt = None,
-               chunk: Annotated[int, typer.Option(help="Flights per chunk (unit of "
-                                                  "distribution with --scheduler; each is "
-                                                  "stored in parts of about a second of "
-                                                  "work, kept on Ctrl-C).")] = 250,
-               out: OutOpt = Path("mfi-out/montecarlo"),
-               fmt: FormatOpt = "csv",
-               resume: Annotated[bool, typer.Option("--resume", help="Continue the run in "
-                                                    "--out (its parts are checked; a damaged "
-                                                    "one is flown again).")] = False,
-               scheduler: Annotated[str | None, typer.Option(
-                   "--scheduler", help="Dask scheduler address (tcp://host:port).")] = None,
-               workers: Annotated[int, typer.Option(
-                   help="Local processes for a run with sensors, whose flights fly one at a "
-                        "time (0: one per core, at least 4 flights each; the results do not "
-                        "depend on it).")] = 0,
-               as_json: JsonOpt = False) -> None:
-    """Recoveries from random initial conditions: success rate and basin of attraction."""
-    from mfi.controllers import CONTROLLERS
-    from mfi.experiments.montecarlo import MonteCarloSpec, run_montecarlo
+#: Options of ``mfi montecarlo`` that other commands share, under the spec's field names.
+_MC_SHARED = {"preset": PresetOpt, "controller": ControllerOpt, "kinematics": KinOpt,
+              "sensors": SensorsOpt, "estimator": EstimatorOpt, "out": OutOpt, "fmt": FormatOpt}
+#: The disturbance flags of ``mfi hover``, from which the spec's ``disturbance`` is built.
+_MC_DISTURBANCE = {"wind_mps": WindOpt, "gust": GustOpt, "turbulence": TurbOpt,
+                   "raindrop": DropOpt, "rain": RainOpt, "disturbance": DistOpt}
+#: The order of the options in ``mfi montecarlo --help`` (a field not named here comes after
+#: the others of its object).
+_MC_HELP_ORDER = ("preset", "n", "seed", "max_position_mm", "max_attitude_deg",
+                  "attitude_sampling", "max_speed_mps", "max_rate_radps", "mass_error_pct",
+                  "inertia_error_pct", "wingbeats", "controller", "kinematics",
+                  *_MC_DISTURBANCE, "sensors", "estimator", "chunk")
 
-    if controller is not None and controller not in CONTROLLERS:
-        raise MfiInputError(f"unknown controller {controller!r}; use one of {list(CONTROLLERS)}")
-    _seed(seed)
-    _check_format(fmt)
-    dist = _disturbance(seed, wind_mps, gust, turbulence, raindrop, rain, disturbance)
-    suite = _suite(sensors, estimator)
-    controller = _controller(controller, suite)
-    model = _model(preset)  # validate the preset before any output is written
-    _check_batch_work(n, chunk, wingbeats, suite, estimator, model, dist,  # mfi.limits
-                      resumable=True)
-    spec = MonteCarloSpec(sensors=sensors, estimator=estimator or suite.default_estimator(),
-                          n=n, seed=seed, max_position_mm=max_position_mm,
-                          max_attitude_deg=max_attitude_deg, mass_error_pct=mass_error_pct,
-                          inertia_error_pct=inertia_error_pct, wingbeats=wingbeats,
-                          controller=controller, preset=preset, chunk=chunk,
-                          kinematics=kinematics, attitude_sampling=attitude_sampling,
-                          max_speed_mps=max_speed_mps, max_rate_radps=max_rate_radps,
-                          disturbance=None if dist.empty else dist.to_json())
+
+def _montecarlo_parameters() -> list[inspect.Parameter]:
+    """The options of ``mfi montecarlo``: the fields of :class:`MonteCarloSpec` and
+    :class:`RunOptions`, the disturbance flags and ``--json``, in the order of the help."""
+    spec = dataclass_parameters(MonteCarloSpec, _MC_SHARED)
+    spec |= {k: option_parameter(k, a, None) for k, a in _MC_DISTURBANCE.items()}
+    ordered = [spec.pop(k) for k in _MC_HELP_ORDER] + list(spec.values())
+    run = dataclass_parameters(RunOptions, _MC_SHARED).values()
+    return [*ordered, *run, option_parameter("as_json", JsonOpt, False)]
+
+
+def montecarlo(**opts) -> None:
+    """Recoveries from random initial conditions: success rate and basin of attraction."""
+    from mfi.controllers import CONTROLLER_BUILDERS  # lazy: start-up time
+    from mfi.experiments.montecarlo import run_montecarlo  # lazy: start-up time
+
+    controller, n, estimator = opts["controller"], opts["n"], opts["estimator"]
+    if controller is not None:
+        CONTROLLER_BUILDERS.entry(controller)  # an unknown name: the registry's one-line error
+    _seed(opts["seed"])
+    _check_format(opts["fmt"])
+    dist = _disturbance(opts["seed"], **{k: opts[k] for k in _MC_DISTURBANCE})
+    suite = _suite(opts["sensors"], estimator)
+    model = _model(opts["preset"])  # validate the preset before any output is written
+    _check_batch_work(n, opts["chunk"], opts["wingbeats"], suite, estimator, model,  # mfi.limits
+                      dist, resumable=True)
+    spec = MonteCarloSpec(**field_values(
+        MonteCarloSpec, opts, controller=_controller(controller, suite),
+        estimator=estimator or suite.default_estimator(),
+        disturbance=None if dist.empty else dist.to_json()))
+    out = opts["out"]
     try:
         with _Progress("flights", enabled=sys.stderr.isatty()) as bar:
-            res = run_montecarlo(spec, out, resume=resume, scheduler=scheduler, progress=bar,
-                                 fmt=fmt, workers=workers)
+            res = run_montecarlo(spec, out, resume=opts["resume"], scheduler=opts["scheduler"],
+                                 progress=bar, fmt=opts["fmt"], workers=opts["workers"])
     except (KeyboardInterrupt, typer.Abort, click.exceptions.Abort) as e:
         # click may turn the KeyboardInterrupt into an Abort before it reaches here
         kept = getattr(e, "flights_kept", None)
@@ -382,12 +362,12 @@ def montecarlo(preset: PresetOpt = "mfi",
                                "kinematics")}
     sense = res["sensing"]
     med = res["median_recovery_wingbeats"]
-    _emit(obj, as_json, [f"{res['success_rate'] * 100:.1f} % of {n} flights recovered, "
-                         + ("none recovered, so no median" if med is None else
-                            f"median {med:g} wingbeats")
-                         + f" ({res['kinematics']} kinematics, sensors {sense['suite']}, "
-                         f"estimator {sense['estimator']}, criterion "
-                         f"{sense['recovery_criterion']})",
-                         f"wrote {res['table']} and {res['figure']}"])
+    _emit(obj, opts["as_json"], [
+        f"{res['success_rate'] * 100:.1f} % of {n} flights recovered, "
+        + ("none recovered, so no median" if med is None else f"median {med:g} wingbeats")
+        + f" ({res['kinematics']} kinematics, sensors {sense['suite']}, estimator "
+        f"{sense['estimator']}, criterion {sense['recovery_criterion']})",
+        f"wrote {res['table']} and {res['figure']}"])
 
 
+app.command()(with_parameters(montecarlo, _montecarlo_parameters()))

@@ -24,6 +24,7 @@ from mfi.cli.common import (
     app,
 )
 from mfi.errors import MfiInputError
+from mfi.morphology import load_preset, preset_names
 
 
 @app.command()
@@ -35,7 +36,7 @@ def forces(preset: PresetOpt = "mfi",
                                                    "wingbeat is flown).")] = "paper",
            as_json: JsonOpt = False) -> None:
     """Body forces and torques over three wingbeats at rest, as paper Fig. 2 (PNG, CSV)."""
-    from mfi.experiments.forces import forces_at_rest, write_forces
+    from mfi.experiments.forces import forces_at_rest, write_forces  # lazy: start-up time
 
     if f_hz is not None and not (math.isfinite(f_hz) and f_hz > 0):
         raise MfiInputError(f"--f-hz must be a positive finite frequency in Hz, got {f_hz}; "
@@ -70,9 +71,9 @@ def identify(preset: PresetOpt = "mfi", roll_parameterization: RollOpt = "paper"
     _seed(seed)
     model = _model(preset, kinematics=roll_parameterization)
     # after the checks: these load numba and scipy (seconds); bad input answers at once
-    from mfi.authority import authority
-    from mfi.cache import identified_model
-    from mfi.experiments.identify import (
+    from mfi.authority import authority  # lazy: start-up time
+    from mfi.cache import identified_model  # lazy: start-up time
+    from mfi.experiments.identify import (  # lazy: start-up time
         summary_json,
         validate_free_flight,
         write_authority,
@@ -131,7 +132,6 @@ def _identify_lines(ident, val, files: dict) -> list[str]:
 def presets_command(as_json: Annotated[bool, typer.Option(
         "--json", help="Print one JSON object on stdout.")] = False) -> None:
     """The shipped presets, one line each: name, mass, wing length and description."""
-    from mfi.morphology import load_preset, preset_names
 
     items = []
     for name in preset_names():
@@ -158,7 +158,7 @@ def validate_command(
         as_json: JsonOpt = False) -> None:
     """The model's hover against measured hover: lift/weight at the measured frequency and the
     predicted hover frequency f0, with the sources (CSV, JSON, PNG)."""
-    from mfi.experiments.validate import (
+    from mfi.experiments.validate import (  # lazy: start-up time
         table_lines,
         validate_model,
         validate_presets,

@@ -20,6 +20,9 @@ from mfi.cli.common import (
     app,
 )
 from mfi.errors import MfiInputError
+from mfi.experiments.basin import BasinConfig, basin_table, run_basin
+from mfi.limits import check_count, check_flights
+from mfi.sensing.suites import get_suite
 
 
 @app.command()
@@ -32,14 +35,13 @@ def wind(preset: PresetOpt = "mfi",
          as_json: JsonOpt = False) -> None:
     """Wind study of the LQR configurations: steady wind held per direction, 1-cosine gusts,
     Dryden turbulence, a raindrop (tables, JSON, figure)."""
-    from mfi.experiments.wind import (
+    from mfi.experiments.wind import (  # lazy: start-up time
         WindStudyConfig,
         run_wind_study,
         study_size,
         tables,
         write_wind_study,
     )
-    from mfi.limits import check_count, check_flights
 
     _seed(seed)
     check_count("--flights", flights)
@@ -68,9 +70,7 @@ def results(preset: PresetOpt = "mfi",
             as_json: JsonOpt = False) -> None:
     """The paper's scenario under every controller that returns to the target (all but
     lqr-velocity): figures and a comparison table."""
-    from mfi.experiments.results import RUNS, compare_controllers
-    from mfi.limits import check_count
-    from mfi.sensing.suites import get_suite
+    from mfi.experiments.results import RUNS, compare_controllers  # lazy: start-up time
 
     check_count("--wingbeats", wingbeats)
     model = _model(preset)
@@ -91,8 +91,12 @@ def mintime(preset: PresetOpt = "mfi",
             as_json: JsonOpt = False) -> None:
     """Fastest recovery of the paper's scenario under the parameter limits (trajectory
     optimisation, authority bound) and each controller against it (minutes)."""
-    from mfi.experiments.mintime import run_mintime, table_lines, write_mintime
-    from mfi.kinematics import family
+    from mfi.experiments.mintime import (  # lazy: start-up time
+        run_mintime,
+        table_lines,
+        write_mintime,
+    )
+    from mfi.kinematics import family  # lazy: start-up time
 
     fams = tuple(family(k.strip()).name for k in kinematics.split(",") if k.strip())
     if not fams or max_nfev < 1:
@@ -125,7 +129,6 @@ def basin(preset: PresetOpt = "mfi",
     """Success rate against the angle from upright for every controller (but paper,
     paper-monotone and lqr-velocity), uniform random attitudes, at rest and moving and
     spinning (Monte Carlo runs; minutes)."""
-    from mfi.experiments.basin import BasinConfig, basin_table, run_basin
 
     _seed(seed)
     _check_basin_work(n, wingbeats, _model(preset))  # the preset, and mfi.limits

@@ -16,23 +16,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from mfi.jit import njit
+from mfi.rotations import quat_mul, yaw_of
+from mfi.slots import N_STATE, OMEGA, OMEGA0, POS, POS0, QUAT, QUAT0, VEL, VEL0
 
 __all__ = ["ERROR_SIZE", "state_error", "state_from_error"]
 
 ERROR_SIZE = 12
-
-
-@njit(cache=True)
-def quat_mul(a0, a1, a2, a3, b0, b1, b2, b3):
-    return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3, a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
-            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1, a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0)
-
-
-@njit(cache=True)
-def yaw_of(q0, q1, q2, q3):
-    """ZYX yaw [rad] of a unit quaternion."""
-    return math.atan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
 
 
 @njit(cache=True)
@@ -41,12 +32,14 @@ def state_error(x, xs, e):
     yaw = yaw_of(x[6], x[7], x[8], x[9])
     c, s = math.cos(yaw), math.sin(yaw)
     # position and velocity in the heading frame
-    e[0] = c * x[0] + s * x[1]
-    e[1] = -s * x[0] + c * x[1]
-    e[2] = x[2]
-    e[3] = c * x[3] + s * x[4] - xs[3]
-    e[4] = -s * x[3] + c * x[4] - xs[4]
-    e[5] = x[5] - xs[5]
+    px, py, pz = x[POS0], x[POS0 + 1], x[POS0 + 2]
+    vx, vy, vz = x[VEL0], x[VEL0 + 1], x[VEL0 + 2]
+    e[0] = c * px + s * py
+    e[1] = -s * px + c * py
+    e[2] = pz
+    e[3] = c * vx + s * vy - xs[VEL0]
+    e[4] = -s * vx + c * vy - xs[VEL0 + 1]
+    e[5] = vz - xs[VEL0 + 2]
     ch, sh = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
     h0, h1, h2, h3 = quat_mul(ch, 0.0, 0.0, -sh, x[6], x[7], x[8], x[9])
     d0, d1, d2, d3 = quat_mul(xs[6], -xs[7], -xs[8], -xs[9], h0, h1, h2, h3)
@@ -58,7 +51,7 @@ def state_error(x, xs, e):
     e[7] = k * d2
     e[8] = yaw  # atan2 already gives (-pi, pi]
     for i in range(3):
-        e[9 + i] = x[10 + i] - xs[10 + i]
+        e[9 + i] = x[OMEGA0 + i] - xs[OMEGA0 + i]
 
 
 def _compose(e, xs):
@@ -80,10 +73,10 @@ def state_from_error(e: np.ndarray, xs: np.ndarray) -> np.ndarray:
     target = e[6:9].copy()
     trial = e.copy()
     back = np.empty(ERROR_SIZE)
-    x = np.empty(13)
+    x = np.empty(N_STATE)
     for _ in range(50):
-        x[6:10] = _compose(trial, xs)
-        state_error(np.r_[np.zeros(6), x[6:10], np.zeros(3)], xs, back)
+        x[QUAT] = _compose(trial, xs)
+        state_error(np.r_[np.zeros(QUAT0), x[QUAT], np.zeros(N_STATE - OMEGA0)], xs, back)
         miss = target - back[6:9]
         if np.abs(miss).max() < 1e-15:
             break
@@ -91,7 +84,7 @@ def state_from_error(e: np.ndarray, xs: np.ndarray) -> np.ndarray:
     yaw = e[8]
     c, s = math.cos(yaw), math.sin(yaw)
     Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    x[0:3] = Rz @ e[0:3]
-    x[3:6] = Rz @ (e[3:6] + xs[3:6])
-    x[10:13] = e[9:12] + xs[10:13]
+    x[POS] = Rz @ e[0:3]
+    x[VEL] = Rz @ (e[3:6] + xs[VEL])
+    x[OMEGA] = e[9:12] + xs[OMEGA]
     return x

@@ -44,7 +44,7 @@ LQR hands back only when the tilt exceeds ``out_tilt`` or the rate error ``out_r
 between the two sets is the hysteresis that keeps the law from chattering; the LQR's integrators
 start from zero at each handover.
 
-The law is compiled (:func:`large_basin_law`, registry code :data:`LAW_KIND`);
+The law is compiled (:func:`large_basin_law`, registered as :data:`LAW`);
 :meth:`LargeBasinController.update_reference` is the same law in plain numpy (its LQR branch is
 the LQR controller's own ``update``), for tests.  ``docs/control.md`` has the gains, the basin
 and the argument why it does not get stuck.
@@ -57,40 +57,34 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from numba import njit
 
-from mfi.body import rotation_matrix
-from mfi.control.errors import quat_mul, yaw_of
-from mfi.control.lqr import D_HI as _HI
-from mfi.control.lqr import D_LO as _LO
-from mfi.control.lqr import D_SIZE as _L
-from mfi.control.lqr import D_US as _US
-from mfi.control.lqr import D_XS as _XS
+from mfi.control.lqr import LAYOUT as LQR_LAYOUT
 from mfi.control.lqr import N_INT, lqr_law
-from mfi.control.protocol import CompiledLaw
+from mfi.control.protocol import CompiledLaw, Law, Layout, compiled_methods
 from mfi.errors import MfiInputError
+from mfi.jit import njit
+from mfi.rotations import quat_mul, rotation_matrix, yaw_of
+from mfi.slots import OMEGA, OMEGA0, POS, POS0, QUAT, QUAT0, VEL, VEL0
 
 __all__ = ["LargeBasinGains", "LargeBasinController", "large_basin_law", "tilt_error",
-           "tilt_potential", "heading_error", "ERRORS", "LAW_KIND", "MODE_GEOMETRIC", "MODE_LQR",
-           "MODE_START"]
+           "tilt_potential", "heading_error", "ERRORS", "LAW", "LAYOUT", "MODE_GEOMETRIC",
+           "MODE_LQR", "MODE_START"]
 
-LAW_KIND = 4
 #: the attitude errors the geometric law can use (``LargeBasinGains.error``)
 ERRORS = ("geodesic", "heading")
 MODE_GEOMETRIC, MODE_LQR, MODE_START = 0.0, 1.0, -1.0
 _N_C = 1 + N_INT
 
-# Layout of the compiled law's data: the LQR's data (lqr.D_SIZE, first), then J^-1 (3, 3) row
-# by row, inertia (3), k_R (3), k_W (3), k_p, k_v (horizontal), a_h_max, k_pz, k_vz, a_z_max, g,
-# cos(in_tilt), in_rate, cos(out_tilt), out_rate, error (0 geodesic, 1 heading).
-D_JINV = _L
-D_I = D_JINV + 9
-D_KR = D_I + 3
-D_KW = D_KR + 3
-D_KP, D_KV, D_AH, D_KPZ, D_KVZ, D_AZ, D_G = range(D_KW + 3, D_KW + 10)
-D_CIN, D_WIN, D_COUT, D_WOUT = range(D_G + 1, D_G + 5)
-D_ERR = D_WOUT + 1  # 0: geodesic tilt error on S^2, 1: heading-frame rotation vector
-D_SIZE = D_ERR + 1
+#: The compiled law's data: the LQR's data (:data:`mfi.control.lqr.LAYOUT`), then J^-1 (3, 3)
+#: row by row, inertia, k_R, k_W, k_p, k_v (horizontal), AH = a_h_max, k_pz, k_vz, a_z_max, g,
+#: CIN = cos(in_tilt), WIN = in_rate, COUT = cos(out_tilt), WOUT = out_rate, and the attitude
+#: error ERR (0: geodesic tilt error on S^2, 1: heading-frame rotation vector).
+LAYOUT = Layout(("LQR", LQR_LAYOUT.size), ("JINV", 9), ("I", 3), ("KR", 3), ("KW", 3),
+                ("KP", 1), ("KV", 1), ("AH", 1), ("KPZ", 1), ("KVZ", 1), ("AZ", 1), ("G", 1),
+                ("CIN", 1), ("WIN", 1), ("COUT", 1), ("WOUT", 1), ("ERR", 1))
+D = LAYOUT.at
+LQ = LQR_LAYOUT.at  # the LQR's fields, at D.LQR + LQ.* in this law's data
+_N_LQR = LQR_LAYOUT.size
 _EPS_AXIS = 1e-9  # below this |d_x, d_y| with d_z < 0 the vehicle is exactly inverted
 
 
@@ -166,30 +160,22 @@ class LargeBasinController:
     @cached_property
     def law(self) -> CompiledLaw:
         k = self.gains
-        geo = np.r_[self.J_inv.ravel(), self.inertia, k.k_R, k.k_W, k.k_p, k.k_v,
-                    self.g * math.tan(math.radians(k.tilt_max_deg)), k.k_pz, k.k_vz, k.a_z_max,
-                    self.g, math.cos(math.radians(k.in_tilt_deg)), k.in_rate,
-                    math.cos(math.radians(k.out_tilt_deg)), k.out_rate,
-                    ERRORS.index(k.error)]
-        data = np.ascontiguousarray(np.r_[self.lqr.law.data, geo])
-        assert data.shape == (D_SIZE,)
-        return CompiledLaw(kind=LAW_KIND, data=data, c0=np.r_[MODE_START, np.zeros(N_INT)])
+        data = LAYOUT.pack(
+            LQR=self.lqr.law.data, JINV=self.J_inv, I=self.inertia, KR=k.k_R, KW=k.k_W,
+            KP=k.k_p, KV=k.k_v, AH=self.g * math.tan(math.radians(k.tilt_max_deg)), KPZ=k.k_pz,
+            KVZ=k.k_vz, AZ=k.a_z_max, G=self.g, CIN=math.cos(math.radians(k.in_tilt_deg)),
+            WIN=k.in_rate, COUT=math.cos(math.radians(k.out_tilt_deg)), WOUT=k.out_rate,
+            ERR=ERRORS.index(k.error))
+        return CompiledLaw(LAW, data, c0=np.r_[MODE_START, np.zeros(N_INT)])
 
-    def init(self) -> np.ndarray:
-        return self.law.c0.copy()
-
-    def update(self, x: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        u, c_next = np.empty(4), np.empty(_N_C)
-        large_basin_law(np.asarray(x, dtype=float), np.asarray(c, dtype=float), self.law.data,
-                        u, c_next)
-        return u, c_next
+    init, update = compiled_methods()
 
     def update_reference(self, x: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The law in plain numpy (the compiled one is tested against it)."""
         k, xs = self.gains, self.lqr.trim_state
-        R = rotation_matrix(x[6:10])
+        R = rotation_matrix(x[QUAT])
         cos_tilt = R[2, 2]
-        rate = float(np.linalg.norm(x[10:13] - xs[10:13]))
+        rate = float(np.linalg.norm(x[OMEGA] - xs[OMEGA]))
         inner = cos_tilt > math.cos(math.radians(k.in_tilt_deg)) and rate < k.in_rate
         outer = cos_tilt > math.cos(math.radians(k.out_tilt_deg)) and rate < k.out_rate
         mode = c[0]
@@ -210,18 +196,19 @@ class LargeBasinController:
     def _geometric_reference(self, x: np.ndarray, R: np.ndarray) -> np.ndarray:
         k, xs, us = self.gains, self.lqr.trim_state, self.lqr.trim_params
         cos_tilt = R[2, 2]
-        a_h = -k.k_p * x[0:2] - k.k_v * x[3:5]
+        a_h = -k.k_p * x[POS][:2] - k.k_v * x[VEL][:2]
         a_h_max = self.g * math.tan(math.radians(k.tilt_max_deg))
         n = float(np.linalg.norm(a_h))
         if n > a_h_max:
             a_h *= a_h_max / n
         a_h *= max(0.0, cos_tilt)
-        a_z = float(np.clip(-k.k_pz * x[2] - k.k_vz * x[5], -k.a_z_max, k.a_z_max))
+        a_z = float(np.clip(-k.k_pz * x[POS0 + 2] - k.k_vz * x[VEL0 + 2], -k.a_z_max,
+                            k.a_z_max))
         b3d = np.r_[a_h, self.g]
         b3d /= np.linalg.norm(b3d)
         e = tilt_error(R.T @ b3d) if k.error == "geodesic" else heading_error(R, b3d)
-        w = x[10:13]
-        alpha = -np.asarray(k.k_R) * e - np.asarray(k.k_W) * (w - xs[10:13])
+        w = x[OMEGA]
+        alpha = -np.asarray(k.k_R) * e - np.asarray(k.k_W) * (w - xs[OMEGA])
         I = self.inertia
         tau = I * alpha + np.cross(w, I * w)
         steer = us[:3] + self.J_inv @ tau
@@ -261,7 +248,7 @@ def heading_error(R: np.ndarray, b3d: np.ndarray) -> np.ndarray:
     A tilt of more than 90 deg about the pitch axis reads as a roll of more than 90 deg, so the
     law flips about the strong roll axis; zero upright at any yaw.
     """
-    from scipy.spatial.transform import Rotation
+    from scipy.spatial.transform import Rotation  # lazy: start-up time
 
     yaw = math.atan2(R[1, 0], R[0, 0])
     c, s = math.cos(yaw), math.sin(yaw)
@@ -298,7 +285,7 @@ def _heading_error(qw, qx, qy, qz, bx, by, bz):
 def _geometric_law(x, data, u):
     """The geometric attitude law (module docstring) into ``u``."""
     d = data
-    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+    qw, qx, qy, qz = x[QUAT0], x[QUAT0 + 1], x[QUAT0 + 2], x[QUAT0 + 3]
     s = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
     qw, qx, qy, qz = qw * s, qx * s, qy * s, qz * s
     # R = R_WB; rows of R^T are the body axes in W
@@ -312,18 +299,20 @@ def _geometric_law(x, data, u):
     r21 = 2.0 * (qy * qz + qw * qx)
     r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
     cos_tilt = r22
-    ax = -d[D_KP] * x[0] - d[D_KV] * x[3]
-    ay = -d[D_KP] * x[1] - d[D_KV] * x[4]
+    px, py, pz = x[POS0], x[POS0 + 1], x[POS0 + 2]
+    vx, vy, vz = x[VEL0], x[VEL0 + 1], x[VEL0 + 2]
+    ax = -d[D.KP] * px - d[D.KV] * vx
+    ay = -d[D.KP] * py - d[D.KV] * vy
     n = math.sqrt(ax * ax + ay * ay)
-    if n > d[D_AH]:
-        ax *= d[D_AH] / n
-        ay *= d[D_AH] / n
+    if n > d[D.AH]:
+        ax *= d[D.AH] / n
+        ay *= d[D.AH] / n
     lean = max(0.0, cos_tilt)
     ax *= lean
     ay *= lean
-    az = -d[D_KPZ] * x[2] - d[D_KVZ] * x[5]
-    az = min(max(az, -d[D_AZ]), d[D_AZ])
-    g = d[D_G]
+    az = -d[D.KPZ] * pz - d[D.KVZ] * vz
+    az = min(max(az, -d[D.AZ]), d[D.AZ])
+    g = d[D.G]
     nb = math.sqrt(ax * ax + ay * ay + g * g)
     bx, by, bz = ax / nb, ay / nb, g / nb
     # desired direction in the body frame, d_b = R^T b3d
@@ -332,48 +321,49 @@ def _geometric_law(x, data, u):
     dz = r02 * bx + r12 * by + r22 * bz
     sn = math.sqrt(dx * dx + dy * dy)  # sin(theta)
     e2 = 0.0
-    if d[D_ERR] != 0.0:
+    if d[D.ERR] != 0.0:
         e0, e1, e2 = _heading_error(qw, qx, qy, qz, bx, by, bz)
     elif sn < _EPS_AXIS:
         e0, e1 = (math.pi, 0.0) if dz < 0.0 else (0.0, 0.0)
     else:
         k = math.atan2(sn, dz) / sn
         e0, e1 = k * dy, -k * dx
-    wx, wy, wz = x[10], x[11], x[12]
-    xs = _XS
-    a0 = -d[D_KR] * e0 - d[D_KW] * (wx - d[xs + 10])
-    a1 = -d[D_KR + 1] * e1 - d[D_KW + 1] * (wy - d[xs + 11])
-    a2 = -d[D_KR + 2] * e2 - d[D_KW + 2] * (wz - d[xs + 12])
-    Ix, Iy, Iz = d[D_I], d[D_I + 1], d[D_I + 2]
+    wx, wy, wz = x[OMEGA0], x[OMEGA0 + 1], x[OMEGA0 + 2]
+    ws = D.LQR + LQ.XS + OMEGA0  # the orbit's body rates
+    a0 = -d[D.KR] * e0 - d[D.KW] * (wx - d[ws])
+    a1 = -d[D.KR + 1] * e1 - d[D.KW + 1] * (wy - d[ws + 1])
+    a2 = -d[D.KR + 2] * e2 - d[D.KW + 2] * (wz - d[ws + 2])
+    Ix, Iy, Iz = d[D.I], d[D.I + 1], d[D.I + 2]
     t0 = Ix * a0 + (wy * Iz * wz - wz * Iy * wy)
     t1 = Iy * a1 + (wz * Ix * wx - wx * Iz * wz)
     t2 = Iz * a2 + (wx * Iy * wy - wy * Ix * wx)
     for i in range(3):
-        j = D_JINV + 3 * i
-        u[i] = d[_US + i] + d[j] * t0 + d[j + 1] * t1 + d[j + 2] * t2
+        j = D.JINV + 3 * i
+        u[i] = d[D.LQR + LQ.US + i] + d[j] * t0 + d[j + 1] * t1 + d[j + 2] * t2
     ratio = (g + az) / (g * cos_tilt) if cos_tilt > 0.0 else 0.0
-    u[3] = d[_US + 3] * math.sqrt(max(ratio, 0.0))
+    u[3] = d[D.LQR + LQ.US + 3] * math.sqrt(max(ratio, 0.0))
     for i in range(4):
-        u[i] = min(max(u[i], d[_LO + i]), d[_HI + i])
+        u[i] = min(max(u[i], d[D.LQR + LQ.LO + i]), d[D.LQR + LQ.HI + i])
 
 
 @njit(cache=True)
 def large_basin_law(x, c, data, u, c_next):
-    """The switching law compiled; ``data`` in the layout of ``D_*``, ``c`` (5,)."""
+    """The switching law compiled; ``data`` in the :data:`LAYOUT`, ``c`` (5,)."""
     d = data
-    qx, qy = x[7], x[8]
-    q2 = x[6] * x[6] + qx * qx + qy * qy + x[9] * x[9]
+    qw, qx, qy, qz = x[QUAT0], x[QUAT0 + 1], x[QUAT0 + 2], x[QUAT0 + 3]
+    q2 = qw * qw + qx * qx + qy * qy + qz * qz
     cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy) / q2
-    r0 = x[10] - d[_XS + 10]
-    r1 = x[11] - d[_XS + 11]
-    r2 = x[12] - d[_XS + 12]
+    ws = D.LQR + LQ.XS + OMEGA0  # the orbit's body rates
+    r0 = x[OMEGA0] - d[ws]
+    r1 = x[OMEGA0 + 1] - d[ws + 1]
+    r2 = x[OMEGA0 + 2] - d[ws + 2]
     rate = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-    inner = cos_tilt > d[D_CIN] and rate < d[D_WIN]
-    outer = cos_tilt > d[D_COUT] and rate < d[D_WOUT]
+    inner = cos_tilt > d[D.CIN] and rate < d[D.WIN]
+    outer = cos_tilt > d[D.COUT] and rate < d[D.WOUT]
     mode = c[0]
     keep = mode == MODE_LQR
     if mode == MODE_START:
-        mode = MODE_LQR if (outer and rate < d[D_WIN]) else MODE_GEOMETRIC
+        mode = MODE_LQR if (outer and rate < d[D.WIN]) else MODE_GEOMETRIC
     elif mode == MODE_LQR:
         mode = MODE_LQR if outer else MODE_GEOMETRIC
     else:
@@ -385,10 +375,14 @@ def large_basin_law(x, c, data, u, c_next):
             for i in range(_N_C - 1):
                 z[i] = c[1 + i]
         zn = np.empty(_N_C - 1)
-        lqr_law(x, z, d[:_L], u, zn)
+        lqr_law(x, z, d[D.LQR:D.LQR + _N_LQR], u, zn)
         for i in range(_N_C - 1):
             c_next[1 + i] = zn[i]
     else:
         _geometric_law(x, d, u)
         for i in range(_N_C - 1):
             c_next[1 + i] = 0.0
+
+
+LAW = Law("large-basin", large_basin_law, "a geometric attitude law from any attitude that "
+          "hands over to the lqr near hover, with hysteresis", LAYOUT)

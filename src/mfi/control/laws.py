@@ -1,53 +1,62 @@
-"""The registry of compiled controller laws: one line per law in :func:`law_update`.
+"""The registry of compiled controller laws, and the flight kernels' dispatch on its codes.
 
 Every compiled law has the signature ``law(x, c, data, u, c_next)``: state ``x`` (13,), memory
 ``c`` (C,), constant data (D,), output parameters ``u`` (4,) and next memory ``c_next`` (C,),
-both overwritten.  Its module defines ``LAW_KIND`` (a unique code) and documents the layout of
-``data``.  Numba cannot cache a kernel that takes a function as an argument, so the flight
-kernel dispatches on the code instead: to add a compiled law, import it here, add it to
-:data:`LAWS` and give it one branch below.
+both overwritten.  Its module declares it once, as a :class:`mfi.control.protocol.Law` called
+``LAW`` (the compiled function, its name, a one-line summary and the
+:class:`~mfi.control.protocol.Layout` of its data), and is registered below; its code is its
+position in :data:`COMPILED_LAWS`, which :attr:`CompiledLaw.kind
+<mfi.control.protocol.CompiledLaw.kind>` reads.  Numba cannot cache a kernel that takes a
+function as an argument, so the flight kernel calls :func:`law_update`, a compiled dispatch on
+the code built from the registry (:func:`mfi.dispatch.compiled_dispatch`); an unknown code
+gives NaN parameters, which end the flight as invalid.
+
+To add a compiled law, write its module ``mfi/control/my_law.py`` (with ``LAW = Law("my-law",
+my_law, "one line", LAYOUT)``, as :mod:`mfi.control.schedule` does), name the module in the
+``from mfi.control import ...`` line below and add one line at the end of the registrations::
+
+    register(my_law.LAW)
+
+The new law takes the next code; the codes of the others do not move.  (The import is a plain
+import statement so that the import graph and the kernel hash see the module.)
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from mfi.control.large_basin import LAW_KIND as LARGE_BASIN
-from mfi.control.large_basin import large_basin_law
-from mfi.control.lqr import LAW_KIND as LQR
-from mfi.control.lqr import lqr_law
-from mfi.control.paper import LAW_KIND as PAPER
-from mfi.control.paper import paper_law
-from mfi.control.paper_stroke import LAW_KIND as PAPER_STROKE
-from mfi.control.paper_stroke import paper_stroke_law
-from mfi.control.paper_tuned import LAW_KIND as PAPER_TUNED
-from mfi.control.paper_tuned import paper_tuned_law
-from mfi.control.schedule import LAW_KIND as SCHEDULE
-from mfi.control.schedule import schedule_law
+from mfi.control import large_basin, lqr, paper, paper_stroke, paper_tuned, schedule
+from mfi.control.protocol import COMPILED_LAWS, Law
+from mfi.dispatch import compiled_dispatch
+from mfi.jit import njit
 
-__all__ = ["LAWS", "law_update"]
+__all__ = ["COMPILED_LAWS", "LAWS", "law_update", "register"]
+
+
+def register(law: Law) -> Law:
+    """Add ``law`` to :data:`COMPILED_LAWS` under its name, with the next code."""
+    return COMPILED_LAWS.add(law.name, law, law.summary)
+
+
+# the registrations, in code order (codes 0-5 as ever; a new law goes at the end)
+register(schedule.LAW)
+register(lqr.LAW)
+register(paper.LAW)
+register(paper_stroke.LAW)
+register(large_basin.LAW)
+register(paper_tuned.LAW)
 
 #: code -> name of every compiled law.
-LAWS = {SCHEDULE: "schedule", LQR: "lqr", PAPER: "paper", PAPER_STROKE: "paper-stroke",
-        PAPER_TUNED: "paper-tuned", LARGE_BASIN: "large-basin"}
+LAWS = {e.code: e.name for e in COMPILED_LAWS.entries()}
 
 
 @njit(cache=True)
-def law_update(kind, x, c, data, u, c_next):
-    """Run compiled law ``kind``; an unknown code gives NaN parameters (an invalid flight)."""
-    if kind == SCHEDULE:
-        schedule_law(x, c, data, u, c_next)
-    elif kind == LQR:
-        lqr_law(x, c, data, u, c_next)
-    elif kind == PAPER:
-        paper_law(x, c, data, u, c_next)
-    elif kind == PAPER_STROKE:
-        paper_stroke_law(x, c, data, u, c_next)
-    elif kind == PAPER_TUNED:
-        paper_tuned_law(x, c, data, u, c_next)
-    elif kind == LARGE_BASIN:
-        large_basin_law(x, c, data, u, c_next)
-    else:
-        for i in range(4):
-            u[i] = np.nan
+def _invalid(x, c, data, u, c_next):
+    """An unknown code: NaN parameters, which end the flight as invalid."""
+    for i in range(4):
+        u[i] = np.nan
+
+
+#: ``law_update(kind, x, c, data, u, c_next)``: run compiled law ``kind`` (its registry code).
+law_update = compiled_dispatch([law.function for law in COMPILED_LAWS.values()], _invalid,
+                               name="law", arity=5)

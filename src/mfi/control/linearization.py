@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mfi.body import euler_from_quat
+from mfi.rotations import euler_from_quat
+from mfi.slots import QUAT
 
 __all__ = ["Trim", "Linearization"]
 
@@ -34,7 +35,7 @@ class Trim:
 
     @property
     def attitude_rad(self) -> np.ndarray:
-        return euler_from_quat(self.state[6:10])
+        return euler_from_quat(self.state[QUAT])
 
 
 @dataclass(frozen=True)

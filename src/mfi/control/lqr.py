@@ -24,24 +24,23 @@ from functools import cached_property
 
 import numpy as np
 import scipy.linalg
-from numba import njit
 
 from mfi.control.errors import ERROR_SIZE, state_error
 from mfi.control.linearization import Linearization
-from mfi.control.protocol import CompiledLaw
+from mfi.control.protocol import CompiledLaw, Law, Layout, compiled_methods
+from mfi.jit import njit
 from mfi.kinematics import family
+from mfi.slots import N_STATE
 
-__all__ = ["LQRWeights", "LQRController", "design_lqr", "lqr_law", "saturate", "LAW_KIND"]
+__all__ = ["LQRWeights", "LQRController", "design_lqr", "lqr_law", "saturate", "LAW",
+           "LAYOUT"]
 
 N_INT = 4  # integrators: position (3, heading frame) and yaw
-LAW_KIND = 1
-# Layout of the compiled law's data: gain K (4, 16) row by row, trim state (13), trim
-# parameters (4), limits lo (4) and hi (4), error clip (12).
-_N_GAIN = 4 * (ERROR_SIZE + N_INT)
-D_K, D_XS, D_US = 0, _N_GAIN, _N_GAIN + 13
-D_LO, D_HI, D_CLIP = D_US + 4, D_US + 8, D_US + 12
-D_PRIORITY = D_CLIP + ERROR_SIZE  # 1.0: pitch-before-yaw saturation of the paper families
-D_SIZE = D_PRIORITY + 1
+#: The compiled law's data: gain K (4, 16) row by row, trim state, trim parameters, limits lo
+#: and hi, error clip; PRIORITY 1.0 for the pitch-before-yaw saturation of the paper families.
+LAYOUT = Layout(("K", 4 * (ERROR_SIZE + N_INT)), ("XS", N_STATE), ("US", 4), ("LO", 4),
+                ("HI", 4), ("CLIP", ERROR_SIZE), ("PRIORITY", 1))
+D = LAYOUT.at
 
 
 @dataclass(frozen=True)
@@ -101,20 +100,12 @@ class LQRController:
 
     @cached_property
     def law(self) -> CompiledLaw:
-        data = np.concatenate([np.ascontiguousarray(self.K, dtype=float).ravel(),
-                               self.trim_state, self.trim_params, self.lo, self.hi, self.clip,
-                               [1.0 if family(self.kinematics).pitch_priority else 0.0]])
-        assert data.shape == (D_SIZE,)
-        return CompiledLaw(kind=LAW_KIND, data=data, c0=np.zeros(N_INT))
+        data = LAYOUT.pack(K=self.K, XS=self.trim_state, US=self.trim_params, LO=self.lo,
+                           HI=self.hi, CLIP=self.clip,
+                           PRIORITY=1.0 if family(self.kinematics).pitch_priority else 0.0)
+        return CompiledLaw(LAW, data, c0=np.zeros(N_INT))
 
-    def init(self) -> np.ndarray:
-        return self.law.c0.copy()
-
-    def update(self, x: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        u, c_next = np.empty(4), np.empty(N_INT)
-        lqr_law(np.asarray(x, dtype=float), np.asarray(c, dtype=float), self.law.data, u,
-                c_next)
-        return u, c_next
+    init, update = compiled_methods()
 
 
 @njit(cache=True)
@@ -165,28 +156,28 @@ def saturate(u, lo, hi):
 def lqr_law(x, c, data, u, c_next):
     """``u = sat(u* - K [clip(e(x)); c])``; ``c_next`` the integrators after this wingbeat.
 
-    ``data`` in the layout of ``D_K ... D_CLIP`` (module constants), ``c`` the 4 integrators.
+    ``data`` in the :data:`LAYOUT`, ``c`` the 4 integrators.
     """
     e = np.empty(ERROR_SIZE)
-    state_error(x, data[D_XS:D_XS + 13], e)
+    state_error(x, data[D.XS:D.XS + N_STATE], e)
     for j in range(ERROR_SIZE):
-        lim = data[D_CLIP + j]
+        lim = data[D.CLIP + j]
         if e[j] > lim:
             e[j] = lim
         elif e[j] < -lim:
             e[j] = -lim
     nk = ERROR_SIZE + N_INT
     for i in range(4):
-        acc = data[D_US + i]
+        acc = data[D.US + i]
         for j in range(ERROR_SIZE):
-            acc -= data[D_K + i * nk + j] * e[j]
+            acc -= data[D.K + i * nk + j] * e[j]
         for j in range(N_INT):
-            acc -= data[D_K + i * nk + ERROR_SIZE + j] * c[j]
+            acc -= data[D.K + i * nk + ERROR_SIZE + j] * c[j]
         u[i] = acc
-    if data[D_PRIORITY] != 0.0:
-        saturated = saturate(u, data[D_LO:D_LO + 4], data[D_HI:D_HI + 4])
+    if data[D.PRIORITY] != 0.0:
+        saturated = saturate(u, data[D.LO:D.LO + 4], data[D.HI:D.HI + 4])
     else:
-        saturated = clip_box(u, data[D_LO:D_LO + 4], data[D_HI:D_HI + 4])
+        saturated = clip_box(u, data[D.LO:D.LO + 4], data[D.HI:D.HI + 4])
     for j in range(N_INT):
         c_next[j] = c[j]
     if not saturated:
@@ -202,7 +193,7 @@ def design_lqr(lin: Linearization, f0_hz: float, rho: float,
     """Discrete LQR with integral action for the linearised wingbeat map of any family.
 
     The steering parameters are limited by the family ``kinematics``, the frequency to
-    ``f0 (1 +- rho)`` about the hover frequency ``f0`` of the lift fit (MODEL.md section 4),
+    ``f0 (1 +- rho)`` about the hover frequency ``f0`` of the lift fit (docs/spec.md section 4),
     the same limits as the paper's controller.  With ``weights.position_feedback`` False the
     gain has zero columns for the horizontal position and its two integrators, whose four
     closed-loop eigenvalues stay at 1 (the position is free: velocity hold).
@@ -239,3 +230,7 @@ def design_lqr(lin: Linearization, f0_hz: float, rho: float,
     return LQRController(K=K, trim_state=lin.trim.state.copy(), trim_params=lin.trim.params.copy(),
                          lo=lo, hi=hi, poles=poles, clip=clip,
                          kinematics=kinematics, weights=w)
+
+
+LAW = Law("lqr", lqr_law, "full-state LQR with integral action about the hover orbit "
+          "(lqr, lqr-velocity)", LAYOUT)

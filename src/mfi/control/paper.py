@@ -15,37 +15,28 @@ Two variants of the roll inverse:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from numba import njit
 
-from mfi.body import euler_from_quat
 from mfi.control.linear import DEFAULT_POLES_S, PlaceResult, discretize_zoh, paper_models, place
-from mfi.control.protocol import CompiledLaw
+from mfi.control.protocol import CompiledLaw, Law, Layout, compiled_methods
 from mfi.identify import IdentifiedModel, InverseMap
+from mfi.jit import njit
+from mfi.rotations import euler_and_rates, euler_from_quat, euler_rates  # euler_rates re-exported
+from mfi.slots import OMEGA, POS, POS0, QUAT, VEL, VEL0
 
 __all__ = ["PaperDesign", "design_paper", "PaperController", "euler_rates", "paper_law",
-           "LAW_KIND"]
+           "roll_inverse", "roll_tables", "LAW", "LAYOUT"]
 
-LAW_KIND = 2
-# Layout of the compiled law's data: gains of S1 (4), S2 (4), S3 (2), S4 (2); the inverse map's
-# B (2, 2) row by row; roll c [N m]; f0 [Hz]; rho; roll inverse (0 cubic, 1 monotone); sign of
-# the roll torque at gamma = +1; lengths of the two roll branches; then the branches
-# (pos_tau, pos_gamma, neg_tau, neg_gamma).
-D_K1, D_K2, D_K3, D_K4, D_B = 0, 4, 8, 10, 12
-D_C, D_F0, D_RHO, D_MODE, D_SIGN, D_NPOS, D_NNEG, D_TABLES = 16, 17, 18, 19, 20, 21, 22, 23
-
-
-def euler_rates(rpy: np.ndarray, omega_b: np.ndarray) -> np.ndarray:
-    """ZYX Euler angle rates ``(roll', pitch', yaw')`` from body rates [rad/s]."""
-    r, p, _ = rpy
-    wx, wy, wz = omega_b
-    sr, cr, tp, cp = math.sin(r), math.cos(r), math.tan(p), math.cos(p)
-    return np.array([wx + sr * tp * wy + cr * tp * wz, cr * wy - sr * wz,
-                     (sr * wy + cr * wz) / cp])
+#: The compiled law's data: gains of S1-S4; the inverse map's B (2, 2) row by row; roll c
+#: [N m]; f0 [Hz]; rho; roll inverse MODE (0 cubic, 1 monotone); SIGN of the roll torque at
+#: gamma = +1; lengths of the two roll branches; then the branches (:func:`roll_tables`).
+LAYOUT = Layout(("K1", 4), ("K2", 4), ("K3", 2), ("K4", 2), ("B", 4), ("C", 1), ("F0", 1),
+                ("RHO", 1), ("MODE", 1), ("SIGN", 1), ("NPOS", 1), ("NNEG", 1),
+                ("TABLES", None))
+D = LAYOUT.at
 
 
 @dataclass(frozen=True)
@@ -116,31 +107,26 @@ class PaperController:
     @cached_property
     def law(self) -> CompiledLaw:
         g, inv = self.design.gains, self.inverse
-        head = np.r_[g["S1"].K[0], g["S2"].K[0], g["S3"].K[0], g["S4"].K[0], inv.B.ravel(),
-                     self.roll_c, inv.f0_hz, inv.rho, 0.0 if self.roll_inverse == "cubic" else 1.0,
-                     inv.pos_sign, len(inv.pos_tau), len(inv.neg_tau)]
-        assert head.shape == (D_TABLES,)
-        data = np.concatenate([head, inv.pos_tau, inv.pos_gamma, inv.neg_tau, inv.neg_gamma])
-        return CompiledLaw(kind=LAW_KIND, data=np.ascontiguousarray(data), c0=np.zeros(0))
+        data = LAYOUT.pack(K1=g["S1"].K[0], K2=g["S2"].K[0], K3=g["S3"].K[0], K4=g["S4"].K[0],
+                           B=inv.B, C=self.roll_c, F0=inv.f0_hz, RHO=inv.rho,
+                           MODE=0.0 if self.roll_inverse == "cubic" else 1.0, SIGN=inv.pos_sign,
+                           NPOS=len(inv.pos_tau), NNEG=len(inv.neg_tau), TABLES=roll_tables(inv))
+        return CompiledLaw(LAW, data, c0=np.zeros(0))
 
-    def init(self) -> np.ndarray:
-        return self.law.c0.copy()
+    init, update = compiled_methods()
 
     def torques(self, x: np.ndarray) -> np.ndarray:
         """Eq. 15: ``(u_eta, u_theta, u_psi)`` [N m] and ``u_z`` for state ``x`` (13,)."""
-        rpy = euler_from_quat(x[6:10])
-        rates = euler_rates(rpy, x[10:13])
+        rpy = euler_from_quat(x[QUAT])
+        rates = euler_rates(rpy, x[OMEGA])
         K = {k: v.K[0] for k, v in self.design.gains.items()}
-        u_theta = -K["S1"] @ np.r_[x[0], rpy[1], x[3], rates[1]]
-        u_eta = -K["S2"] @ np.r_[x[1], rpy[0], x[4], rates[0]]
+        px, py, pz = x[POS]
+        vx, vy, vz = x[VEL]
+        u_theta = -K["S1"] @ np.r_[px, rpy[1], vx, rates[1]]
+        u_eta = -K["S2"] @ np.r_[py, rpy[0], vy, rates[0]]
         u_psi = -K["S3"] @ np.r_[rpy[2], rates[2]]
-        u_z = -K["S4"] @ np.r_[x[2], x[5]]
+        u_z = -K["S4"] @ np.r_[pz, vz]
         return np.array([u_eta, u_theta, u_psi, u_z])
-
-    def update(self, x: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        u = np.empty(4)
-        paper_law(np.asarray(x, dtype=float), c, self.law.data, u, c)
-        return u, c
 
     def update_reference(self, x: np.ndarray) -> np.ndarray:
         """The same law in plain numpy, from :meth:`torques` and the inverse map (for tests)."""
@@ -158,39 +144,44 @@ def _clip1(v):
     return min(max(v, -1.0), 1.0)
 
 
+def roll_tables(inv: InverseMap) -> np.ndarray:
+    """The roll branches of ``inv`` as a law's data reads them (:func:`roll_inverse`):
+    ``pos_tau, pos_gamma, neg_tau, neg_gamma``."""
+    return np.concatenate([inv.pos_tau, inv.pos_gamma, inv.neg_tau, inv.neg_gamma])
+
+
 @njit(cache=True)
-def _euler_and_rates(x):
-    """ZYX ``(roll, pitch, yaw)`` of the quaternion of ``x`` and their rates from ``omega_b``."""
-    s = 1.0 / math.sqrt(x[6] ** 2 + x[7] ** 2 + x[8] ** 2 + x[9] ** 2)
-    w, qx, qy, qz = x[6] * s, x[7] * s, x[8] * s, x[9] * s
-    pitch = math.asin(_clip1(-2.0 * (qx * qz - w * qy)))
-    roll = math.atan2(2.0 * (qy * qz + w * qx), 1.0 - 2.0 * (qx * qx + qy * qy))
-    yaw = math.atan2(2.0 * (qx * qy + w * qz), 1.0 - 2.0 * (qy * qy + qz * qz))
-    wx, wy, wz = x[10], x[11], x[12]
-    sr, cr, tp, cp = math.sin(roll), math.cos(roll), math.tan(pitch), math.cos(pitch)
-    return (roll, pitch, yaw, wx + sr * tp * wy + cr * tp * wz, cr * wy - sr * wz,
-            (sr * wy + cr * wz) / cp)
+def roll_inverse(tau, d, i_c, i_mode, i_sign, i_npos, i_nneg, i_tables):
+    """``gamma`` for the roll torque ``tau`` [N m]: eq. 10's cubic ``sat((tau / c)^(1/3))``
+    (``d[i_mode] == 0``) or the identified roll branches interpolated (:func:`roll_tables`
+    at ``d[i_tables:]``, their lengths at ``i_npos, i_nneg``), the branch picked by the sign of
+    the torque against ``d[i_sign]``; ``i_*`` are the offsets in the law's data ``d``."""
+    if d[i_mode] == 0.0:
+        return _clip1(np.cbrt(tau / d[i_c]))
+    n_pos, n_neg = int(d[i_npos]), int(d[i_nneg])
+    o = i_tables
+    if (tau >= 0) == (d[i_sign] > 0):
+        return np.interp(tau, d[o:o + n_pos], d[o + n_pos:o + 2 * n_pos])
+    o += 2 * n_pos
+    return np.interp(tau, d[o:o + n_neg], d[o + n_neg:o + 2 * n_neg])
 
 
 @njit(cache=True)
 def paper_law(x, c, data, u, c_next):
-    """The paper's law (eqs. 15, 10, 13) compiled; ``data`` in the layout of ``D_*``."""
-    roll, pitch, yaw, droll, dpitch, dyaw = _euler_and_rates(x)
+    """The paper's law (eqs. 15, 10, 13) compiled; ``data`` in the :data:`LAYOUT`."""
+    roll, pitch, yaw, droll, dpitch, dyaw = euler_and_rates(x)
     d = data
-    u_theta = -(d[D_K1] * x[0] + d[D_K1 + 1] * pitch + d[D_K1 + 2] * x[3] + d[D_K1 + 3] * dpitch)
-    u_eta = -(d[D_K2] * x[1] + d[D_K2 + 1] * roll + d[D_K2 + 2] * x[4] + d[D_K2 + 3] * droll)
-    u_psi = -(d[D_K3] * yaw + d[D_K3 + 1] * dyaw)
-    u_z = -(d[D_K4] * x[2] + d[D_K4 + 1] * x[5])
-    u[0] = _clip1(d[D_B] * u_theta + d[D_B + 1] * u_psi)
-    u[1] = _clip1(d[D_B + 2] * u_theta + d[D_B + 3] * u_psi)
-    if d[D_MODE] == 0.0:
-        u[2] = _clip1(np.cbrt(u_eta / d[D_C]))
-    else:
-        n_pos, n_neg = int(d[D_NPOS]), int(d[D_NNEG])
-        o = D_TABLES
-        if (u_eta >= 0) == (d[D_SIGN] > 0):
-            u[2] = np.interp(u_eta, d[o:o + n_pos], d[o + n_pos:o + 2 * n_pos])
-        else:
-            o += 2 * n_pos
-            u[2] = np.interp(u_eta, d[o:o + n_neg], d[o + n_neg:o + 2 * n_neg])
-    u[3] = d[D_F0] * (1.0 + d[D_RHO] * _clip1(u_z))
+    px, py, pz = x[POS0], x[POS0 + 1], x[POS0 + 2]
+    vx, vy, vz = x[VEL0], x[VEL0 + 1], x[VEL0 + 2]
+    u_theta = -(d[D.K1] * px + d[D.K1 + 1] * pitch + d[D.K1 + 2] * vx + d[D.K1 + 3] * dpitch)
+    u_eta = -(d[D.K2] * py + d[D.K2 + 1] * roll + d[D.K2 + 2] * vy + d[D.K2 + 3] * droll)
+    u_psi = -(d[D.K3] * yaw + d[D.K3 + 1] * dyaw)
+    u_z = -(d[D.K4] * pz + d[D.K4 + 1] * vz)
+    u[0] = _clip1(d[D.B] * u_theta + d[D.B + 1] * u_psi)
+    u[1] = _clip1(d[D.B + 2] * u_theta + d[D.B + 3] * u_psi)
+    u[2] = roll_inverse(u_eta, d, D.C, D.MODE, D.SIGN, D.NPOS, D.NNEG, D.TABLES)
+    u[3] = d[D.F0] * (1.0 + d[D.RHO] * _clip1(u_z))
+
+
+LAW = Law("paper", paper_law, "the paper's decoupled pole-placement loops through eqs. 15, 10 "
+          "and 13 (paper, paper-monotone)", LAYOUT)

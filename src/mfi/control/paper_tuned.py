@@ -29,7 +29,7 @@ eq. 10 as printed (``roll_inverse="cubic"``) or the identified roll table invert
 monotone branches (``"monotone"``), ``f = f* (1 + rho sat(u_z))``; all clipped to the family's
 limits.  On ``paper-liftmax`` the orbit has ``alpha* = gamma* = 0``.
 
-The law is compiled (:func:`paper_tuned_law`, registry code :data:`LAW_KIND`);
+The law is compiled (:func:`paper_tuned_law`, registered as :data:`LAW`);
 :meth:`PaperTunedController.update_reference` is the same law in plain numpy, for tests.
 """
 
@@ -40,19 +40,18 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from numba import njit
 
-from mfi.body import euler_from_quat
 from mfi.control.linear import DEFAULT_POLES_S
-from mfi.control.paper import PaperDesign, _clip1, _euler_and_rates, design_paper, euler_rates
-from mfi.control.protocol import CompiledLaw
+from mfi.control.paper import PaperDesign, _clip1, design_paper, roll_inverse, roll_tables
+from mfi.control.protocol import CompiledLaw, Law, Layout, compiled_methods
 from mfi.identify import IdentifiedModel, InverseMap
+from mfi.jit import njit
+from mfi.rotations import euler_and_rates, euler_from_quat, euler_rates
+from mfi.slots import OMEGA, POS, POS0, QUAT, VEL, VEL0
 
 __all__ = ["PaperTunedController", "paper_tuned_law", "pole_set", "pole_parameters",
            "POLE_PARAMETERS", "POLE_RATIOS", "DEFAULT_POLE_PARAMETERS", "TUNED_POLE_PARAMETERS",
-           "TUNED_POLES_S", "TUNED_ROLL_INVERSE", "LAW_KIND"]
-
-LAW_KIND = 5
+           "TUNED_POLES_S", "TUNED_ROLL_INVERSE", "LAW", "LAYOUT"]
 
 #: Within-pair ratios of the default poles (:data:`mfi.control.linear.DEFAULT_POLES_S`): S1
 #: ``(-15, -18, -39, -45)`` is ``-w_pos (1, 1.2), -w_att (1, 45/39)``, and so on.  The pole search
@@ -99,14 +98,16 @@ TUNED_POLES_S = pole_set(TUNED_POLE_PARAMETERS)
 #: more of the held-out starts than the monotone table inverse (99.5 % against 92.5 %).
 TUNED_ROLL_INVERSE = "cubic"
 
-# Layout of the compiled law's data: gains of S1 (4), S2 (4), S3 (2), S4 (2); B (2, 2) row by
-# row; roll c [N m]; orbit frequency f* [Hz]; rho; roll inverse (0 cubic, 1 monotone); sign of the
-# roll torque at gamma = +1; lengths of the two roll branches; roll torque of the orbit's gamma*
-# [N m]; the orbit's ZYX angles (3), Euler rates (3), heading-frame velocity (3) and parameters
-# (4); lo (4), hi (4); then the branches (pos_tau, pos_gamma, neg_tau, neg_gamma).
-D_K1, D_K2, D_K3, D_K4, D_B = 0, 4, 8, 10, 12
-D_C, D_FS, D_RHO, D_MODE, D_SIGN, D_NPOS, D_NNEG, D_TAU0 = 16, 17, 18, 19, 20, 21, 22, 23
-D_RPY, D_RATES, D_V, D_US, D_LO, D_HI, D_TABLES = 24, 27, 30, 33, 37, 41, 45
+#: The compiled law's data: gains of S1-S4; B (2, 2) row by row; roll c [N m]; orbit frequency
+#: FS = f* [Hz]; rho; roll inverse MODE (0 cubic, 1 monotone); SIGN of the roll torque at
+#: gamma = +1; lengths of the two roll branches; TAU0, the roll torque of the orbit's gamma*
+#: [N m]; the orbit's ZYX angles, Euler rates, heading-frame velocity and parameters; lo, hi;
+#: then the branches (:func:`mfi.control.paper.roll_tables`).
+LAYOUT = Layout(("K1", 4), ("K2", 4), ("K3", 2), ("K4", 2), ("B", 4), ("C", 1), ("FS", 1),
+                ("RHO", 1), ("MODE", 1), ("SIGN", 1), ("NPOS", 1), ("NNEG", 1), ("TAU0", 1),
+                ("RPY", 3), ("RATES", 3), ("V", 3), ("US", 4), ("LO", 4), ("HI", 4),
+                ("TABLES", None))
+D = LAYOUT.at
 
 
 @dataclass(frozen=True, eq=False)
@@ -163,36 +164,30 @@ class PaperTunedController:
     @cached_property
     def law(self) -> CompiledLaw:
         g, inv, xs = self.design.gains, self.inverse, self.trim_state
-        rpy = euler_from_quat(xs[6:10])
-        head = np.r_[g["S1"].K[0], g["S2"].K[0], g["S3"].K[0], g["S4"].K[0], inv.B.ravel(),
-                     self.roll_c, self.trim_params[3], self.rho,
-                     0.0 if self.roll_inverse == "cubic" else 1.0, inv.pos_sign,
-                     len(inv.pos_tau), len(inv.neg_tau), self._roll_torque(self.trim_params[2]),
-                     rpy, euler_rates(rpy, xs[10:13]), xs[3:6], self.trim_params, self.lo,
-                     self.hi]
-        assert head.shape == (D_TABLES,)
-        data = np.concatenate([head, inv.pos_tau, inv.pos_gamma, inv.neg_tau, inv.neg_gamma])
-        return CompiledLaw(kind=LAW_KIND, data=np.ascontiguousarray(data), c0=np.zeros(0))
+        rpy = euler_from_quat(xs[QUAT])
+        data = LAYOUT.pack(
+            K1=g["S1"].K[0], K2=g["S2"].K[0], K3=g["S3"].K[0], K4=g["S4"].K[0], B=inv.B,
+            C=self.roll_c, FS=self.trim_params[3], RHO=self.rho,
+            MODE=0.0 if self.roll_inverse == "cubic" else 1.0, SIGN=inv.pos_sign,
+            NPOS=len(inv.pos_tau), NNEG=len(inv.neg_tau),
+            TAU0=self._roll_torque(self.trim_params[2]), RPY=rpy,
+            RATES=euler_rates(rpy, xs[OMEGA]), V=xs[VEL], US=self.trim_params, LO=self.lo,
+            HI=self.hi, TABLES=roll_tables(inv))
+        return CompiledLaw(LAW, data, c0=np.zeros(0))
 
-    def init(self) -> np.ndarray:
-        return self.law.c0.copy()
-
-    def update(self, x: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        u = np.empty(4)
-        paper_tuned_law(np.asarray(x, dtype=float), c, self.law.data, u, c)
-        return u, c
+    init, update = compiled_methods()
 
     def torques(self, x: np.ndarray) -> np.ndarray:
         """Eq. 15 on the orbit errors: ``(u_eta, u_theta, u_psi)`` [N m] and ``u_z``."""
         xs = self.trim_state
-        rpy_s = euler_from_quat(xs[6:10])
-        rpy = euler_from_quat(x[6:10])
+        rpy_s = euler_from_quat(xs[QUAT])
+        rpy = euler_from_quat(x[QUAT])
         de = rpy - rpy_s
-        dw = euler_rates(rpy, x[10:13]) - euler_rates(rpy_s, xs[10:13])
+        dw = euler_rates(rpy, x[OMEGA]) - euler_rates(rpy_s, xs[OMEGA])
         c, s = math.cos(rpy[2]), math.sin(rpy[2])
         Rt = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # Rz(-yaw)
-        p_h = Rt @ x[0:3]
-        dv = Rt @ x[3:6] - xs[3:6]
+        p_h = Rt @ x[POS]
+        dv = Rt @ x[VEL] - xs[VEL]
         K = {k: v.K[0] for k, v in self.design.gains.items()}
         u_theta = -K["S1"] @ np.r_[p_h[0], de[1], dv[0], dw[1]]
         u_eta = -K["S2"] @ np.r_[p_h[1], de[0], dv[1], dw[0]]
@@ -217,33 +212,30 @@ class PaperTunedController:
 
 @njit(cache=True)
 def paper_tuned_law(x, c, data, u, c_next):
-    """The ``paper-tuned`` law compiled; ``data`` in the layout of ``D_*``."""
+    """The ``paper-tuned`` law compiled; ``data`` in the :data:`LAYOUT`."""
     d = data
-    roll, pitch, yaw, droll, dpitch, dyaw = _euler_and_rates(x)
+    roll, pitch, yaw, droll, dpitch, dyaw = euler_and_rates(x)
     cy, sy = math.cos(yaw), math.sin(yaw)
-    px, py = cy * x[0] + sy * x[1], -sy * x[0] + cy * x[1]
-    v0 = cy * x[3] + sy * x[4] - d[D_V]
-    v1 = -sy * x[3] + cy * x[4] - d[D_V + 1]
-    v2 = x[5] - d[D_V + 2]
-    e0, e1, e2 = roll - d[D_RPY], pitch - d[D_RPY + 1], yaw - d[D_RPY + 2]
-    w0, w1, w2 = droll - d[D_RATES], dpitch - d[D_RATES + 1], dyaw - d[D_RATES + 2]
-    u_theta = -(d[D_K1] * px + d[D_K1 + 1] * e1 + d[D_K1 + 2] * v0 + d[D_K1 + 3] * w1)
-    u_eta = -(d[D_K2] * py + d[D_K2 + 1] * e0 + d[D_K2 + 2] * v1 + d[D_K2 + 3] * w0)
-    u_psi = -(d[D_K3] * e2 + d[D_K3 + 1] * w2)
-    u_z = -(d[D_K4] * x[2] + d[D_K4 + 1] * v2)
-    u[0] = _clip1(d[D_US] + d[D_B] * u_theta + d[D_B + 1] * u_psi)
-    u[1] = _clip1(d[D_US + 1] + d[D_B + 2] * u_theta + d[D_B + 3] * u_psi)
-    tau = d[D_TAU0] + u_eta
-    if d[D_MODE] == 0.0:
-        u[2] = _clip1(np.cbrt(tau / d[D_C]))
-    else:
-        n_pos, n_neg = int(d[D_NPOS]), int(d[D_NNEG])
-        o = D_TABLES
-        if (tau >= 0) == (d[D_SIGN] > 0):
-            u[2] = np.interp(tau, d[o:o + n_pos], d[o + n_pos:o + 2 * n_pos])
-        else:
-            o += 2 * n_pos
-            u[2] = np.interp(tau, d[o:o + n_neg], d[o + n_neg:o + 2 * n_neg])
-    u[3] = d[D_FS] * (1.0 + d[D_RHO] * _clip1(u_z))
+    x0, y0, z0 = x[POS0], x[POS0 + 1], x[POS0 + 2]
+    vx, vy, vz = x[VEL0], x[VEL0 + 1], x[VEL0 + 2]
+    px, py = cy * x0 + sy * y0, -sy * x0 + cy * y0
+    v0 = cy * vx + sy * vy - d[D.V]
+    v1 = -sy * vx + cy * vy - d[D.V + 1]
+    v2 = vz - d[D.V + 2]
+    e0, e1, e2 = roll - d[D.RPY], pitch - d[D.RPY + 1], yaw - d[D.RPY + 2]
+    w0, w1, w2 = droll - d[D.RATES], dpitch - d[D.RATES + 1], dyaw - d[D.RATES + 2]
+    u_theta = -(d[D.K1] * px + d[D.K1 + 1] * e1 + d[D.K1 + 2] * v0 + d[D.K1 + 3] * w1)
+    u_eta = -(d[D.K2] * py + d[D.K2 + 1] * e0 + d[D.K2 + 2] * v1 + d[D.K2 + 3] * w0)
+    u_psi = -(d[D.K3] * e2 + d[D.K3 + 1] * w2)
+    u_z = -(d[D.K4] * z0 + d[D.K4 + 1] * v2)
+    u[0] = _clip1(d[D.US] + d[D.B] * u_theta + d[D.B + 1] * u_psi)
+    u[1] = _clip1(d[D.US + 1] + d[D.B + 2] * u_theta + d[D.B + 3] * u_psi)
+    tau = d[D.TAU0] + u_eta
+    u[2] = roll_inverse(tau, d, D.C, D.MODE, D.SIGN, D.NPOS, D.NNEG, D.TABLES)
+    u[3] = d[D.FS] * (1.0 + d[D.RHO] * _clip1(u_z))
     for i in range(4):
-        u[i] = min(max(u[i], d[D_LO + i]), d[D_HI + i])
+        u[i] = min(max(u[i], d[D.LO + i]), d[D.HI + i])
+
+
+LAW = Law("paper-tuned", paper_tuned_law, "the paper's design on paper-liftmax about the hover "
+          "orbit, in the heading frame, with poles tuned on the simulator", LAYOUT)

@@ -1,6 +1,6 @@
 """Open loop as a controller: a fixed schedule of wing parameters, one row per wingbeat.
 
-Compiled law data (kind :data:`LAW_KIND`): the schedule flattened row by row, ``(N * 4,)``;
+Compiled law data (:data:`LAYOUT`): the schedule flattened row by row, ``(N * 4,)``;
 memory: the index of the next row, ``(1,)``.  Past the last row the parameters are NaN, which
 stops the flight with :attr:`mfi.sim.FlightStatus.INVALID_PARAMS`.
 """
@@ -11,20 +11,22 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from numba import njit
 
-from mfi.control.protocol import CompiledLaw
+from mfi.control.protocol import CompiledLaw, Law, Layout, compiled_methods
 from mfi.errors import MfiInputError
+from mfi.jit import njit
 
-__all__ = ["Schedule", "schedule_law", "LAW_KIND"]
+__all__ = ["Schedule", "schedule_law", "LAW", "LAYOUT"]
 
-LAW_KIND = 0
+#: The compiled law's data: the rows, flattened.
+LAYOUT = Layout(("ROWS", None))
+D = LAYOUT.at
 
 
 @njit(cache=True)
 def schedule_law(x, c, data, u, c_next):
     """Row ``c[0]`` of the flattened schedule ``data`` into ``u``; ``c_next = c + 1``."""
-    base = 4 * int(c[0])
+    base = D.ROWS + 4 * int(c[0])
     for i in range(4):
         u[i] = data[base + i] if base + 4 <= data.shape[0] else np.nan
     c_next[0] = c[0] + 1.0
@@ -62,12 +64,9 @@ class Schedule:
 
     @cached_property
     def law(self) -> CompiledLaw:
-        return CompiledLaw(kind=LAW_KIND, data=self.params.ravel(), c0=np.zeros(1))
+        return CompiledLaw(LAW, LAYOUT.pack(ROWS=self.params), c0=np.zeros(1))
 
-    def init(self) -> np.ndarray:
-        return self.law.c0.copy()
+    init, update = compiled_methods()
 
-    def update(self, x: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        u, c_next = np.empty(4), np.empty(1)
-        schedule_law(x, c, self.law.data, u, c_next)
-        return u, c_next
+
+LAW = Law("schedule", schedule_law, "open loop: one row of wing parameters per wingbeat", LAYOUT)

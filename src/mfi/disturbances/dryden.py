@@ -110,7 +110,7 @@ def _filter(axis: int, sigma: float, tau: float):
 
 def _discrete(a: np.ndarray, b: np.ndarray, tau: float, dt: float):
     """Exact sampling: ``Ad``, the noise factor ``G`` (``G G^T = Qd``) and the factor of ``P``."""
-    from scipy.linalg import expm, solve_continuous_lyapunov  # scipy loads slowly: on first use
+    from scipy.linalg import expm, solve_continuous_lyapunov  # lazy: start-up time
 
     n = len(a)
     q = WHITE_NOISE_INTENSITY * (b @ b.T)
@@ -139,7 +139,7 @@ def _discrete(a: np.ndarray, b: np.ndarray, tau: float, dt: float):
 def _recursion(ad: np.ndarray, x0: np.ndarray, w: np.ndarray) -> np.ndarray:
     """States (K, n) of ``x[k+1] = Ad x[k] + w[k]`` for lower-triangular ``Ad`` with equal
     diagonal (one first-order filter per state, fed by the states above it)."""
-    from scipy.signal import lfilter
+    from scipy.signal import lfilter  # lazy: start-up time
 
     p = ad[0, 0]
     xs = np.empty((len(w) + 1, len(x0)))

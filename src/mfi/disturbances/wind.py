@@ -20,7 +20,9 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from mfi import limits
 from mfi.errors import MfiInputError
+from mfi.limits import MEMORY_FRACTION
 
 __all__ = ["Wind", "WindBase", "SteadyWind", "WindSum", "WindTable", "sample_wind",
            "STILL_AIR"]
@@ -111,10 +113,8 @@ def _table_rows(duration_s: float, dt_s: float) -> int:
     """Rows of a wind table over ``duration_s`` every ``dt_s``, refused before anything is
     allocated when they do not fit the memory a run may use
     (:data:`mfi.limits.MEMORY_FRACTION` of the machine's)."""
-    from mfi.limits import MEMORY_FRACTION, physical_memory_bytes
-
     rows = float(np.ceil(duration_s / dt_s)) + 2
-    have = physical_memory_bytes()
+    have = limits.physical_memory_bytes()  # looked up at each call: tests set a machine's size
     if rows * TABLE_ROW_BYTES > MEMORY_FRACTION * have:
         fit = MEMORY_FRACTION * have / TABLE_ROW_BYTES * dt_s
         raise MfiInputError(f"the wind over a flight of up to {duration_s:.4g} s, sampled every "

@@ -19,11 +19,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
 
 from mfi.control.errors import state_error
+from mfi.jit import njit, prange
+from mfi.recovery import RECOVERY_ATTITUDE_DEG, RECOVERY_POSITION_MM
 from mfi.sim.kernel import wingbeat_kernel
 from mfi.sim.status import FlightStatus, envelope_code, params_valid
+from mfi.slots import N_STATE
 
 __all__ = ["step_flight", "hover_reward", "batch_step", "single_step", "REWARD_WEIGHTS",
            "REWARD_SCALES"]
@@ -37,10 +39,9 @@ S_P, S_A, S_V, S_W = 0.01, 0.3, 0.1, 10.0  # m, rad, m/s, rad/s
 REWARD_WEIGHTS = {"position": W_P, "attitude": W_A, "velocity": W_V, "rate": W_W,
                   "recovered_bonus": W_BONUS}
 REWARD_SCALES = {"position_m": S_P, "attitude_rad": S_A, "velocity_mps": S_V, "rate_radps": S_W}
-# The recovery tolerance of mfi.experiments.hover (2 mm, 3 deg; a test checks they agree), not
-# imported from there: the numba cache key covers every module a kernel module imports.
-BONUS_POSITION_M = 0.002
-BONUS_ATTITUDE_RAD = math.radians(3.0)
+# the recovery tolerance of the hover experiments (mfi.recovery: 2 mm, 3 deg)
+BONUS_POSITION_M = RECOVERY_POSITION_MM / 1000.0
+BONUS_ATTITUDE_RAD = math.radians(RECOVERY_ATTITUDE_DEG)
 
 
 @njit(cache=True)
@@ -85,10 +86,10 @@ def step_flight(x, a, lo, hi, P, span, n, t_start, x_out, u, w_mean, scratch, k,
         imp = np.empty((0, 7))
         wind = np.empty((0, 3))
         wingbeat_kernel(x, u, P, span, n, t_start, 0.0, 1.0, wind, imp, 0, x_out, w_mean,
-                        np.empty((0, 13)), np.empty((0, 6)), scratch, k, xt)
+                        np.empty((0, N_STATE)), np.empty((0, 6)), scratch, k, xt)
         code = envelope_code(x_out)
     if code != 0:
-        for i in range(13):
+        for i in range(N_STATE):
             x_out[i] = x[i]
         for i in range(6):
             w_mean[i] = 0.0
@@ -108,8 +109,8 @@ def batch_step(X, A, active, lo, hi, P, span, n, T, trim, penalty, X_out, U, W, 
         if not active[b]:
             continue
         scratch = np.empty((2, 3, 6))
-        k = np.empty((4, 13))
-        xt = np.empty(13)
+        k = np.empty((4, N_STATE))
+        xt = np.empty(N_STATE)
         c = step_flight(X[b], A[b], lo, hi, P[b], span, n, T[b], X_out[b], U[b], W[b],
                         scratch, k, xt)
         state_error(X_out[b], trim, E[b])
@@ -121,8 +122,8 @@ def batch_step(X, A, active, lo, hi, P, span, n, T, trim, penalty, X_out, U, W, 
 def single_step(x, a, lo, hi, P, span, n, t_start, trim, penalty, x_out, u, w_mean, e):
     """One flight's step as :func:`batch_step` computes it; returns ``(code, reward)``."""
     scratch = np.empty((2, 3, 6))
-    k = np.empty((4, 13))
-    xt = np.empty(13)
+    k = np.empty((4, N_STATE))
+    xt = np.empty(N_STATE)
     c = step_flight(x, a, lo, hi, P, span, n, t_start, x_out, u, w_mean, scratch, k, xt)
     state_error(x_out, trim, e)
     return c, hover_reward(e, c, penalty)

@@ -15,8 +15,12 @@ import numpy as np
 
 from mfi.body import STATE_SIZE
 from mfi.control.errors import ERROR_SIZE
+from mfi.controllers import build_controller
 from mfi.errors import MfiInputError
+from mfi.experiments.montecarlo import MonteCarloSpec, draw_flight
+from mfi.model import default_model
 from mfi.sim.status import MAX_DISTANCE_M, MAX_SPEED_MPS, FlightStatus, envelope_code
+from mfi.slots import I_WIND, VEL
 
 __all__ = ["HoverConfig", "HoverTask", "config_from_kwargs", "hover_task", "draw_start",
            "params_to_action", "action_to_params", "observation_bounds", "observation",
@@ -87,7 +91,6 @@ class HoverConfig:
 
     def start_spec(self, seed: int):
         """The :class:`~mfi.experiments.montecarlo.MonteCarloSpec` whose flight 0 is a start."""
-        from mfi.experiments.montecarlo import MonteCarloSpec
 
         return MonteCarloSpec(n=1, seed=int(seed), max_position_mm=self.max_position_mm,
                               max_attitude_deg=self.max_attitude_deg,
@@ -137,8 +140,6 @@ class HoverTask:
 
 @lru_cache(maxsize=8)
 def _task(preset: str, kinematics: str | None) -> HoverTask:
-    from mfi.controllers import build_controller
-    from mfi.model import default_model
 
     ctl, model, _ = build_controller("lqr", default_model(preset), kinematics=kinematics)
     return HoverTask(model=model, controller=ctl, lo=np.array(ctl.lo, dtype=float),
@@ -174,7 +175,7 @@ def observation_bounds(trim_state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     hi = np.empty(ERROR_SIZE)
     hi[0:3] = MAX_DISTANCE_M
-    hi[3:6] = MAX_SPEED_MPS + np.abs(trim_state[3:6])
+    hi[3:6] = MAX_SPEED_MPS + np.abs(trim_state[VEL])
     hi[6:9] = np.pi
     hi[9:12] = MAX_RATE_RADPS
     return -hi, hi
@@ -200,8 +201,6 @@ def draw_start(rng: np.random.Generator, config: HoverConfig, task: HoverTask,
     model errors follow :func:`mfi.experiments.montecarlo.draw_flight`.  ``options["state"]``
     replaces the drawn state (the model errors are still drawn).
     """
-    from mfi.experiments.montecarlo import draw_flight
-    from mfi.slots import I_WIND
 
     cfg = config.with_options(options)
     s = int(rng.integers(0, 2 ** 63 - 1))

@@ -15,6 +15,7 @@ command's output, a Monte Carlo run's say, is refused.
 
 from __future__ import annotations
 
+import csv
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,14 +52,12 @@ class BasinConfig:
 
 
 def default_runs() -> list[tuple[str, str | None, str]]:
-    """``(controller, kinematics, label)``: every controller of ``POSITION_CONTROLLERS``
-    (all but ``lqr-velocity``, which does not return to the target) but :data:`SKIPPED`,
-    and the LQR also on the ``antisymmetric`` family."""
-    from mfi.controllers import POSITION_CONTROLLERS
+    """``(controller, kinematics, label)``: the recovery studies' rows
+    (:data:`mfi.controllers.STUDY_RUNS`: every controller that returns to the target, and the
+    LQR also on the ``antisymmetric`` family) but the controllers of :data:`SKIPPED`."""
+    from mfi.controllers import STUDY_RUNS  # lazy: start-up time
 
-    runs = [(name, None, name) for name in POSITION_CONTROLLERS if name not in SKIPPED]
-    runs.insert(1, ("lqr", "antisymmetric", "lqr-antisymmetric"))
-    return runs
+    return [run for run in STUDY_RUNS if run[0] not in SKIPPED]
 
 
 def tilt_deg(roll_deg, pitch_deg) -> np.ndarray:
@@ -79,7 +78,7 @@ def binned_success(tilt: np.ndarray, recovered: np.ndarray, edges=BIN_EDGES_DEG
 
 
 def _spec(cfg: BasinConfig, controller: str, kinematics: str | None, moving: bool):
-    from mfi.experiments.montecarlo import MonteCarloSpec
+    from mfi.experiments.montecarlo import MonteCarloSpec  # lazy: start-up time
 
     return MonteCarloSpec(n=cfg.n, seed=cfg.seed, max_position_mm=cfg.max_position_mm,
                           wingbeats=cfg.wingbeats, controller=controller, preset=cfg.preset,
@@ -89,7 +88,6 @@ def _spec(cfg: BasinConfig, controller: str, kinematics: str | None, moving: boo
 
 
 def _read(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    import csv
 
     with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
@@ -106,7 +104,7 @@ def run_basin(cfg: BasinConfig, out_dir: str | Path, runs=None, progress=None) -
 
     ``runs``: ``(controller, kinematics, label)`` triples (default :func:`default_runs`).
     """
-    from mfi.experiments.montecarlo import run_montecarlo
+    from mfi.experiments.montecarlo import run_montecarlo  # lazy: start-up time
 
     out = Path(out_dir)
     claim_output(out, "basin")  # refuses a folder of another command (a montecarlo's basin.png)
@@ -131,7 +129,7 @@ def run_basin(cfg: BasinConfig, out_dir: str | Path, runs=None, progress=None) -
     files = {"json": str(write_json_atomic(out / "basin.json", result)),
              "table": str(write_text_atomic(out / "table.md",
                                             "\n".join(basin_table(result)) + "\n"))}
-    from mfi import plotting
+    from mfi import plotting  # lazy: start-up time
 
     files["figure"] = str(plotting.save(basin_figure(result), out / "basin.png"))
     return result | {"files": files}
@@ -156,6 +154,6 @@ def basin_table(result: dict) -> list[str]:
 def basin_figure(result: dict):
     """Success rate [%] against the angle from upright, one line per controller; at rest and
     moving and spinning side by side (:func:`mfi.plotting.basin_study_figure`)."""
-    from mfi.plotting import basin_study_figure  # matplotlib is set up in mfi.plotting only
+    from mfi.plotting import basin_study_figure  # lazy: start-up time
 
     return basin_study_figure(result)

@@ -19,6 +19,7 @@ import re
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from mfi.aero.reference import wingbeat_reference
@@ -118,7 +119,6 @@ def _timed(fn, min_seconds: float) -> float:
 def run_bench(model: Model, controller, wingbeats: int = 200, flights: int = 128,
               reference_wingbeats: int = 2, min_seconds: float = 2.0) -> BenchResult:
     """Measure the three throughputs (see module docstring); compilation is excluded."""
-    import numba
 
     x0 = hover_state(np.array([15.0, 40.0, -20.0]) * 1e-3, np.radians([30.0, -45.0, 60.0]))
     X1 = x0[None, :]

@@ -53,7 +53,7 @@ def forces_at_rest(model: Model, f_hz: float | None = None, wingbeats: int = 3,
 
 def write_forces(res: ForcesResult, out_dir: str | Path) -> dict[str, str]:
     """Write ``forces.csv`` and ``forces.png`` into ``out_dir``; returns their paths."""
-    from mfi import plotting
+    from mfi import plotting  # lazy: start-up time
 
     d = claim_output(out_dir, "forces")
     k = np.minimum((res.t_s * res.f_hz).astype(int), len(res.mean_per_wingbeat) - 1)

@@ -13,12 +13,13 @@ says it holds its position and by how much it leans.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
-from mfi.body import euler_from_quat, hover_state
+from mfi.body import hover_state
+from mfi.dataset import flight_dataset, write_netcdf_atomic
 from mfi.errors import MfiInputError
 from mfi.io import (
     claim_output,
@@ -33,9 +34,15 @@ from mfi.recovery import (  # re-exported: the criterion of recovery_metrics
     HOLD_WINGBEATS,
     RECOVERY_ATTITUDE_DEG,
     RECOVERY_POSITION_MM,
+    held_from,
 )
+from mfi.rotations import euler_from_quat, tilt_deg  # tilt_deg re-exported
 from mfi.schema import CSV_COLUMNS, EST_COLUMNS, csv_columns  # re-exported
+from mfi.sensing.metrics import hover_sensing_report
 from mfi.sim import FlightRecord, simulate
+from mfi.sim.flight import _wind_table
+from mfi.sim.kernel import wind_at
+from mfi.slots import N_STATE, POS, QUAT
 
 __all__ = ["PAPER_POSITION_MM", "PAPER_ATTITUDE_DEG", "RECOVERY_POSITION_MM",
            "RECOVERY_ATTITUDE_DEG", "HOLD_WINGBEATS", "HoverResult", "recovery_metrics",
@@ -77,16 +84,11 @@ def recovery_table(states: np.ndarray, completed: np.ndarray | None = None) -> d
     dict of arrays (B,): ``recovered_at`` (-1 if never), ``final_position_mm``,
     ``final_attitude_deg``, ``chatter_position_mm``, ``chatter_attitude_deg``.
     """
-    pos = np.linalg.norm(states[..., 0:3], axis=-1) * 1e3
-    att = np.degrees(np.abs(euler_from_quat(states[..., 6:10])).max(axis=-1))
+    pos = np.linalg.norm(states[..., POS], axis=-1) * 1e3
+    att = np.degrees(np.abs(euler_from_quat(states[..., QUAT])).max(axis=-1))
     ok = (pos <= RECOVERY_POSITION_MM) & (att <= RECOVERY_ATTITUDE_DEG)
-    # recovered at k: every row from k on is ok, for at least HOLD_WINGBEATS rows; else -1
-    bad_after = np.flip(np.cumsum(np.flip(~ok, axis=1), axis=1), axis=1)  # bad rows >= k
-    good_tail = bad_after == 0
-    k = np.where(good_tail.any(axis=1), np.argmax(good_tail, axis=1), -1)
-    k = np.where(states.shape[1] - 1 - k >= HOLD_WINGBEATS, k, -1)
-    if completed is not None:
-        k = np.where(completed, k, -1)
+    # recovered at k: every row from k on is ok, for at least HOLD_WINGBEATS wingbeats; else -1
+    k = held_from(ok, completed)
     tail = slice(max(0, states.shape[1] - CHATTER_ROWS), None)
     return {"recovered_at": k, "final_position_mm": pos[:, -1],
             "final_attitude_deg": att[:, -1], "chatter_position_mm": pos[:, tail].max(axis=1),
@@ -113,13 +115,6 @@ def recovery_metrics(rec: FlightRecord, lo: np.ndarray | None = None,
         saturated_fraction=sat)
 
 
-def tilt_deg(quat: np.ndarray) -> np.ndarray:
-    """Angle between the body's z axis and the vertical [deg] of unit quaternions (..., 4),
-    scalar first: ``R33 = 1 - 2 (x^2 + y^2)``."""
-    r33 = 1.0 - 2.0 * (quat[..., 1] ** 2 + quat[..., 2] ** 2)
-    return np.degrees(np.arccos(np.clip(r33, -1.0, 1.0)))
-
-
 def wind_lean(rec: FlightRecord, wind_w: np.ndarray | None,
               steady_wind_w=(0.0, 0.0, 0.0)) -> dict | None:
     """Why a flight in a steady wind cannot count as recovered: it leans, or None.
@@ -137,14 +132,13 @@ def wind_lean(rec: FlightRecord, wind_w: np.ndarray | None,
     tail = slice(len(states) - HOLD_WINGBEATS - 1, None)
     air = np.zeros((len(states), 3)) if wind_w is None else np.asarray(wind_w, dtype=float)
     air = air + np.asarray(steady_wind_w, dtype=float)
-    tilt = tilt_deg(states[tail, 6:10])
+    tilt = tilt_deg(states[tail, QUAT])
     if (not np.any(air[tail]) or tilt.min() <= RECOVERY_ATTITUDE_DEG
             or np.ptp(tilt) >= LEAN_STEADY_FRACTION * tilt.mean()):
         return None
-    pos_mm = np.linalg.norm(states[:, 0:3], axis=1) * 1e3
-    pos_ok = pos_mm <= RECOVERY_POSITION_MM
-    k = int(len(pos_ok) - np.argmin(pos_ok[::-1])) if not pos_ok.all() else 0
-    k = k if len(pos_ok) - 1 - k >= HOLD_WINGBEATS else None
+    pos_mm = np.linalg.norm(states[:, POS], axis=1) * 1e3
+    k = int(held_from((pos_mm <= RECOVERY_POSITION_MM)[None])[0])
+    k = k if k >= 0 else None
     lean = float(tilt.mean())
     where = (f"holds its position within {RECOVERY_POSITION_MM:g} mm from wingbeat {k}"
              if k is not None else f"ends {pos_mm[-1]:.1f} mm from the target")
@@ -196,9 +190,7 @@ def wind_at_wingbeats(wind, controller, model, rec: FlightRecord) -> np.ndarray:
     if wind is None:
         return np.zeros((len(t), 3))
     if getattr(wind, "position_dependent", False):
-        return np.asarray(wind.velocity_w(t, rec.states[:, 0:3]), dtype=float)
-    from mfi.sim.flight import _wind_table
-    from mfi.sim.kernel import wind_at
+        return np.asarray(wind.velocity_w(t, rec.states[:, POS]), dtype=float)
 
     table = _wind_table(wind, controller, model, rec.wingbeats)
     return np.array([wind_at(float(tk), table.t0_s, table.dt_s, table.v_w) for tk in t])
@@ -220,7 +212,6 @@ def run_hover(controller, model, wingbeats: int = 200, position_mm=PAPER_POSITIO
     met = recovery_metrics(rec, getattr(controller, "lo", None), getattr(controller, "hi", None))
     report = None
     if sensed:
-        from mfi.sensing.metrics import hover_sensing_report
 
         met, report = hover_sensing_report(rec, sensing, met)
     wind_w = wind_at_wingbeats(wind, controller, model, rec)
@@ -239,7 +230,6 @@ def run_description(res: HoverResult, meta: dict | None = None) -> dict:
     """What a hover run was (``hover.json``, the attributes of ``hover.nc``): controller,
     kinematics, f0, metrics, status, the wind-lean note (``lean``, null unless
     :func:`wind_lean` found one), and ``meta`` (preset, start, ... as the CLI gives them)."""
-    from dataclasses import asdict
 
     return {"controller": res.controller, "kinematics": res.roll_parameterization,
             "f0_hz": res.f0_hz, **asdict(res.metrics), "status": res.status, "lean": res.lean,
@@ -269,10 +259,9 @@ def write_hover(res: HoverResult, out_dir: str | Path, figure: bool = True, fmt:
 def _write_hover_files(res: HoverResult, d: Path, figure: bool, fmt: str,
                        meta: dict | None) -> dict[str, str]:
     rec = res.record
-    eul = euler_from_quat(rec.states[:, 6:10])
+    eul = euler_from_quat(rec.states[:, QUAT])
     wind = np.zeros((len(rec.states), 3)) if res.wind_w is None else res.wind_w
     if fmt == "netcdf":
-        from mfi.dataset import flight_dataset, write_netcdf_atomic
 
         ds = flight_dataset(rec, kinematics=res.roll_parameterization, wind_w=wind,
                             attrs=run_description(res, meta))
@@ -286,7 +275,7 @@ def _write_hover_files(res: HoverResult, d: Path, figure: bool, fmt: str,
             rows.append([k, float(rec.t_s[k]), *map(float, rec.states[k]), *map(float, eul[k]),
                          *par, *map(float, wind[k])])
             if est is not None:
-                rows[-1] += list(map(float, est[k])) if k < len(est) else [None] * 13
+                rows[-1] += list(map(float, est[k])) if k < len(est) else [None] * N_STATE
         cols = csv_columns(res.roll_parameterization) + (() if est is None else EST_COLUMNS)
         files = {"csv": str(write_csv_atomic(d / "hover.csv", cols, rows))}
         remove_stale(d, "hover.nc")
@@ -295,7 +284,7 @@ def _write_hover_files(res: HoverResult, d: Path, figure: bool, fmt: str,
     else:  # one from an earlier run would describe another flight to mfi animate
         remove_stale(d, "hover.json")
     if figure:
-        from mfi import plotting
+        from mfi import plotting  # lazy: start-up time
 
         files["figure"] = str(plotting.save(plotting.hover_figure(res, meta), d / "hover.png"))
     return files

@@ -69,7 +69,7 @@ def summary_json(model: Model, ident: IdentifiedModel, val: Validation) -> dict:
 def write_identify(model: Model, ident: IdentifiedModel, val: Validation,
                    out_dir: str | Path) -> dict[str, str]:
     """Write ``fig4.png``, ``fig5.png``, ``fig6.png`` and ``identified.json`` into ``out_dir``."""
-    from mfi import plotting
+    from mfi import plotting  # lazy: start-up time
 
     d = claim_output(out_dir, "identify")
     files = {
@@ -84,7 +84,7 @@ def write_identify(model: Model, ident: IdentifiedModel, val: Validation,
 
 def write_authority(auth, out_dir: str | Path) -> dict[str, str]:
     """Write ``authority.png`` and ``authority.json`` (:class:`mfi.authority.Authority`)."""
-    from mfi import plotting
+    from mfi import plotting  # lazy: start-up time
 
     d = claim_output(out_dir, "identify")
     fig = plotting.save(plotting.authority_figure(auth), d / "authority.png")

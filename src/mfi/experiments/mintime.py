@@ -22,21 +22,31 @@ Two numbers bracket the minimum recovery time (``docs/mintime.md``):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, minimize
 
-from mfi.body import euler_from_quat
+from mfi.averaging import mean_wrench_batch
+from mfi.body import hover_state
 from mfi.control.errors import ERROR_SIZE, state_error
+from mfi.controllers import STUDY_RUNS, build_controller
 from mfi.experiments.hover import (
     HOLD_WINGBEATS,
+    PAPER_ATTITUDE_DEG,
+    PAPER_POSITION_MM,
     RECOVERY_ATTITUDE_DEG,
     RECOVERY_POSITION_MM,
     recovery_table,
+    run_hover,
 )
+from mfi.identify import RHO_FREQUENCY
+from mfi.io import claim_output, write_csv_atomic, write_json_atomic, write_text_atomic
+from mfi.kinematics import family
 from mfi.model import Model, Numerics
+from mfi.rotations import euler_from_quat, quat_exp, quat_multiply, rotvec_of
 from mfi.sim import simulate, wingbeat
+from mfi.slots import N_STATE, OMEGA, POS, POS0, QUAT, VEL
 
 __all__ = ["MinTimeProblem", "HorizonSolution", "solve_horizon", "min_time", "replay",
            "warm_start", "AuthorityBound", "authority_bound", "travel_time_s",
@@ -53,39 +63,20 @@ _POS_SCALE, _ANG_SCALE = 1e-4, math.radians(0.1)
 _TERMINAL = np.r_[[0.5e-3] * 3, [0.02] * 3, [math.radians(1.0)] * 3, [1.0] * 3]
 _FD_U = 1e-6   # forward-difference step in the scaled parameters
 _FD_S = 1e-6   # and in the scaled states
-
-
-def _qmul(a, b):
-    return np.array([a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-                     a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-                     a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-                     a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]])
-
-
-def _qexp(r):
-    a = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-    k = 0.5 if a < 1e-12 else math.sin(0.5 * a) / a
-    return np.array([math.cos(0.5 * a), k * r[0], k * r[1], k * r[2]])
-
-
-def _qlog(q):
-    q = q if q[0] >= 0 else -q
-    n = float(np.linalg.norm(q[1:]))
-    if n < 1e-12:
-        return 2.0 * q[1:]
-    return 2.0 * math.atan2(n, q[0]) * q[1:] / n
+#: Position and velocity of the body state, side by side (the shooting variables' first six).
+_PV = slice(POS0, VEL.stop)
 
 
 def _state(s):
     """Shooting variables (12,: p, v, rotation vector, omega_b) to the state (13,)."""
-    x = np.empty(13)
-    x[0:6], x[6:10], x[10:13] = s[0:6], _qexp(s[6:9]), s[9:12]
+    x = np.empty(N_STATE)
+    x[_PV], x[QUAT], x[OMEGA] = s[0:6], quat_exp(s[6:9]), s[9:12]
     return x
 
 
 def _vars(x):
     s = np.empty(12)
-    s[0:6], s[6:9], s[9:12] = x[0:6], _qlog(x[6:10]), x[10:13]
+    s[0:6], s[6:9], s[9:12] = x[_PV], rotvec_of(x[QUAT]), x[OMEGA]
     return s
 
 
@@ -138,8 +129,8 @@ class HorizonSolution:
 
 
 def _tolerance_res(x, margin):
-    p = float(np.linalg.norm(x[0:3]))
-    ang = np.abs(euler_from_quat(x[6:10]))
+    p = float(np.linalg.norm(x[POS]))
+    ang = np.abs(euler_from_quat(x[QUAT]))
     r_p = max(0.0, p - margin * RECOVERY_POSITION_MM * 1e-3) / _POS_SCALE
     r_a = np.maximum(0.0, ang - margin * math.radians(RECOVERY_ATTITUDE_DEG)) / _ANG_SCALE
     return np.r_[r_p, r_a]
@@ -153,11 +144,11 @@ def _terminal_res(x, trim_state):
 
 def _defect(x_hat, s_next):
     x_next = _state(s_next)
-    q_c = x_next[6:10] * np.r_[1.0, -1.0, -1.0, -1.0]
+    q_c = x_next[QUAT] * np.r_[1.0, -1.0, -1.0, -1.0]
     d = np.empty(12)
-    d[0:6] = x_hat[0:6] - x_next[0:6]
-    d[6:9] = _qlog(_qmul(q_c, x_hat[6:10]))
-    d[9:12] = x_hat[10:13] - x_next[10:13]
+    d[0:6] = x_hat[_PV] - x_next[_PV]
+    d[6:9] = rotvec_of(quat_multiply(q_c, x_hat[QUAT]))
+    d[9:12] = x_hat[OMEGA] - x_next[OMEGA]
     return d / _S
 
 
@@ -466,9 +457,7 @@ def _box_maxima(model: Model, lo: np.ndarray, hi: np.ndarray, n_grid: int = 9):
     A grid of ``n_grid^3`` points, then a bounded local search (L-BFGS-B) from the best one of
     each objective, so that a maximum between grid points is found too.
     """
-    from scipy.optimize import minimize
 
-    from mfi.averaging import mean_wrench_batch
 
     axes = [np.linspace(lo[i], hi[i], n_grid) for i in range(3)]
     G = np.array(np.meshgrid(*axes, indexing="ij")).reshape(3, -1).T
@@ -516,19 +505,19 @@ def authority_bound(model: Model, x0: np.ndarray, lo: np.ndarray, hi: np.ndarray
     inertia = np.asarray(model.preset.body.inertia, dtype=float)
     alpha = float(np.linalg.norm(tau / inertia))
     c = _gyro_coefficient(inertia)
-    q = x0[6:10] / np.linalg.norm(x0[6:10])
+    q = x0[QUAT] / np.linalg.norm(x0[QUAT])
     theta0 = 2.0 * math.atan2(float(np.linalg.norm(q[1:])), abs(float(q[0])))
     # the Euler box max |angle| <= 3 deg lies in the geodesic ball of 3 x 3 deg
     theta = max(0.0, theta0 - 3 * math.radians(RECOVERY_ATTITUDE_DEG))
     r = RECOVERY_POSITION_MM * 1e-3
     g, a_max = model.g, F / model.mass
-    dz = abs(float(x0[2])) - r
-    up = x0[2] < 0
+    dz = abs(float(x0[POS0 + 2])) - r
+    up = x0[POS0 + 2] < 0
     a_acc = (a_max - g) if up else (g + a_max)
     a_dec = (g + a_max) if up else (a_max - g)
     v_end = math.sqrt(2 * a_dec * 2 * r)  # it must stop within the 2 r wide band
     parts = {"rotation": rotation_time_s(theta, alpha, c),
-             "position": position_time_s(x0[0:3], g, a_max, r),
+             "position": position_time_s(x0[POS], g, a_max, r),
              "altitude": travel_time_s(dz, a_acc, a_dec, v_end) if a_acc > 0 else math.inf}
     return AuthorityBound(torque_max_Nm=tau, force_max_N=F, alpha_max_radps2=alpha,
                           gyro_coefficient=c, rotation_rad=theta, parts_s=parts,
@@ -540,9 +529,7 @@ def authority_bound(model: Model, x0: np.ndarray, lo: np.ndarray, hi: np.ndarray
 
 def _problem(model: Model, kinematics: str, rho: float, x0: np.ndarray):
     """The problem on a family, with the family's LQR as reference and holder."""
-    from dataclasses import replace
 
-    from mfi.controllers import build_controller
 
     ctl, m, _ = build_controller("lqr", replace(model, kinematics=kinematics), rho=rho,
                                  kinematics=kinematics)
@@ -552,11 +539,8 @@ def _problem(model: Model, kinematics: str, rho: float, x0: np.ndarray):
 def controller_rows(model: Model, wingbeats: int = 200) -> list[dict]:
     """The paper's scenario under every controller that returns to the target (as ``mfi
     results`` flies it)."""
-    from mfi.controllers import POSITION_CONTROLLERS, build_controller
-    from mfi.experiments.hover import run_hover
 
-    runs = [(name, None) for name in POSITION_CONTROLLERS]
-    runs.insert(1, ("lqr", "antisymmetric"))
+    runs = [(name, kin) for name, kin, _ in STUDY_RUNS]
     rows = []
     for name, kin in runs:
         ctl, m, f0 = build_controller(name, model, kinematics=kin)
@@ -574,9 +558,6 @@ def run_mintime(model: Model, families=("stroke",), rho: float | None = None,
     ``families``: the families to optimise (the authority bound is computed for every family a
     controller flies).  Returns a JSON-able dict (see :func:`write_mintime`).
     """
-    from mfi.body import hover_state
-    from mfi.experiments.hover import PAPER_ATTITUDE_DEG, PAPER_POSITION_MM
-    from mfi.identify import RHO_FREQUENCY
 
     rho = RHO_FREQUENCY if rho is None else rho
     x0 = hover_state(np.asarray(PAPER_POSITION_MM) * 1e-3, np.radians(PAPER_ATTITUDE_DEG))
@@ -617,7 +598,6 @@ COARSE = Numerics(steps_per_wingbeat=16, span_stations=4)
 
 
 def _optimise(model, kinematics, rho, x0, bound, wingbeats, progress, max_nfev) -> dict:
-    from dataclasses import replace
 
     coarse, c_lqr = _problem(replace(model, numerics=COARSE), kinematics, rho, x0)
     ref = simulate(coarse.model, x0, controller=c_lqr, n_wingbeats=wingbeats)
@@ -669,8 +649,6 @@ def table_lines(res: dict) -> list[str]:
 
 def write_mintime(res: dict, out_dir) -> dict:
     """``mintime.json``, ``table.md`` and ``schedule-FAMILY.csv`` (the optimised parameters)."""
-    from mfi.io import claim_output, write_csv_atomic, write_json_atomic, write_text_atomic
-    from mfi.kinematics import family
 
     d = claim_output(out_dir, "mintime")
     files = {"json": str(write_json_atomic(d / "mintime.json", res)),

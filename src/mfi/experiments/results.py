@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict
 from pathlib import Path
 
-from mfi.controllers import POSITION_CONTROLLERS, build_controller
+from mfi.controllers import STUDY_RUNS, build_controller
 from mfi.experiments.hover import PAPER_ATTITUDE_DEG, PAPER_POSITION_MM, run_hover, write_hover
 from mfi.io import claim_output, write_json_atomic, write_text_atomic
 from mfi.model import Model
@@ -13,11 +13,9 @@ from mfi.sensing.suites import sensing_setup
 
 __all__ = ["compare_controllers", "hover_meta", "RUNS"]
 
-#: (controller, kinematics, output folder) of each row: every controller that brings the
-#: position back (``POSITION_CONTROLLERS``: all but ``lqr-velocity``) on its default
-#: kinematics, and the LQR also on the antisymmetric family of eq. 8.
-RUNS = [(name, None, name) for name in POSITION_CONTROLLERS]
-RUNS.insert(1, ("lqr", "antisymmetric", "lqr-antisymmetric"))
+#: (controller, kinematics, output folder) of each row: the recovery studies' rows
+#: (:data:`mfi.controllers.STUDY_RUNS`).
+RUNS = list(STUDY_RUNS)
 
 
 def hover_meta(model: Model, wingbeats: int, fly_model: Model, controller) -> dict:

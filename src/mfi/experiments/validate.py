@@ -173,7 +173,7 @@ def table_lines(rows: list[ValidationRow]) -> list[str]:
 
 def write_validation(rows: list[ValidationRow], out_dir: str | Path) -> dict[str, str]:
     """Write ``validation.csv``, ``validation.json`` and ``validation.png`` into ``out_dir``."""
-    from mfi import plotting
+    from mfi import plotting  # lazy: start-up time
 
     d = claim_output(out_dir, "validate")
     csv_rows = [(r.preset, r.mass_kg, r.weight_N, r.measured_frequency_hz, r.lift_N,

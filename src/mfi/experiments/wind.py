@@ -43,11 +43,14 @@ from pathlib import Path
 import numpy as np
 
 from mfi.body import hover_state
+from mfi.controllers import build_controller
 from mfi.disturbances import OneMinusCosineGust, SteadyWind
 from mfi.disturbances.rain import DROP_MASS_KG, DROP_SPEED_MPS, drop_impulse
 from mfi.disturbances.spec import STILL_AIR_ADVECTION_MPS, DisturbanceSpec
 from mfi.errors import MfiInputError
 from mfi.io import claim_output, write_json_atomic
+from mfi.model import default_model
+from mfi.slots import POS
 
 __all__ = ["WIND_DIRECTIONS", "WindStudyConfig", "bisect_threshold", "held_in_steady_wind",
            "wind_held", "run_wind_study", "write_wind_study", "tables", "CONFIGURATIONS",
@@ -82,7 +85,7 @@ def bisect_threshold(holds: Callable[[np.ndarray], np.ndarray], n: int, top: flo
 
 
 def _fly(ctl, model, X0, n, wind=None, impulses=None):
-    from mfi.sim import simulate_batch
+    from mfi.sim import simulate_batch  # lazy: start-up time
 
     return simulate_batch(model, np.asarray(X0), controller=ctl, n_wingbeats=n, wind=wind,
                           impulses=impulses)
@@ -90,7 +93,7 @@ def _fly(ctl, model, X0, n, wind=None, impulses=None):
 
 def _ok_within(res, radius_m: float) -> np.ndarray:
     return np.array([s.ok for s in res.status]) & \
-        (np.linalg.norm(res.states[:, -1, :3], axis=1) <= radius_m)
+        (np.linalg.norm(res.states[:, -1, POS], axis=1) <= radius_m)
 
 
 def held_in_steady_wind(ctl, model, speeds, directions, wingbeats: int = 300,
@@ -149,13 +152,13 @@ class WindStudyConfig:
 
 def _peak_mm(res, t0_s: float) -> np.ndarray:
     """Largest distance [mm] from the hover point from ``t0_s`` on, per flight."""
-    r = np.linalg.norm(res.states[:, :, :3], axis=2)
+    r = np.linalg.norm(res.states[:, :, POS], axis=2)
     return np.where(res.t_s >= t0_s, r, 0.0).max(axis=1) * 1e3
 
 
 def _rms_mm(res) -> np.ndarray:
     """RMS distance [mm] from the hover point over each whole flight."""
-    return np.sqrt(np.sum(res.states[:, :, :3] ** 2, axis=2).mean(axis=1)) * 1e3
+    return np.sqrt(np.sum(res.states[:, :, POS] ** 2, axis=2).mean(axis=1)) * 1e3
 
 
 def _still_air(ctl, model, cfg: WindStudyConfig) -> dict:
@@ -163,7 +166,7 @@ def _still_air(ctl, model, cfg: WindStudyConfig) -> dict:
     res = _fly(ctl, model, hover_state()[None], cfg.wingbeats)
     t0 = min(cfg.gust_start_s, cfg.drop_t_s)
     return {"status": res.status_detail[0],
-            "final_position_mm": round(float(np.linalg.norm(res.states[0, -1, :3]) * 1e3), 4),
+            "final_position_mm": round(float(np.linalg.norm(res.states[0, -1, POS]) * 1e3), 4),
             "peak_excursion_mm_from_disturbance_start": round(float(_peak_mm(res, t0)[0]), 4),
             "rms_position_mm": round(float(_rms_mm(res)[0]), 4)}
 
@@ -203,7 +206,7 @@ def _turbulence(ctl, model, cfg: WindStudyConfig, progress=None) -> list[dict]:
 
 
 def _raindrop(ctl, model, cfg: WindStudyConfig) -> list[dict]:
-    from mfi.experiments.hover import recovery_table
+    from mfi.experiments.hover import recovery_table  # lazy: start-up time
 
     cases = {"vertical": (0.0, 0.0, -DROP_SPEED_MPS), "slanted": (2.0, 0.0, -DROP_SPEED_MPS)}
     imps = [[drop_impulse(cfg.drop_t_s, DROP_MASS_KG, u)] for u in cases.values()]
@@ -266,8 +269,6 @@ def study_size(cfg: WindStudyConfig) -> tuple[int, int]:
 def run_wind_study(cfg: WindStudyConfig = WindStudyConfig(),
                    progress: Callable[[str], None] | None = None) -> dict:
     """Fly the study (module docstring); returns its JSON-ready results."""
-    from mfi.controllers import build_controller
-    from mfi.model import default_model
 
     base = default_model(cfg.preset)
     dirs = {k: WIND_DIRECTIONS[k] for k in cfg.directions}
@@ -364,7 +365,7 @@ def tables(study: dict) -> str:
 
 def write_wind_study(study: dict, out_dir: str | Path) -> dict[str, str]:
     """Write ``wind.json``, ``wind.md`` (the tables) and ``wind.png`` into ``out_dir``."""
-    from mfi import plotting
+    from mfi import plotting  # lazy: start-up time
 
     d = claim_output(out_dir, "wind")
     files = {"json": str(write_json_atomic(d / "wind.json", study))}

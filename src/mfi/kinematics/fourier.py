@@ -25,22 +25,18 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from mfi.errors import MfiInputError
+from mfi.jit import njit
 from mfi.kinematics.family import Family
 from mfi.slots import I_FOURIER, I_PHI, I_UPS0, N_FOURIER_HARMONICS
 
-__all__ = ["FOURIER", "FourierKinematics", "N_HARMONICS", "fourier_wing", "fourier_angles"]
+__all__ = ["FOURIER", "FourierKinematics", "N_HARMONICS", "fourier_wing", "fourier_angles",
+           "preset_coefficients"]
 
 N_HARMONICS = N_FOURIER_HARMONICS
 _STRIDE = 2 * N_HARMONICS + 1  # slots per angle: a0, a1..aN, b1..bN
 _DEG15 = math.radians(15.0)
-
-FOURIER = Family("fourier", 3, ("phi0", "dPhi", "kappa", "f"), ("rad", "rad", "1", "Hz"),
-                 (-_DEG15, -_DEG15, -1.0), (_DEG15, _DEG15, 1.0),
-                 "Fourier series of stroke, deviation and rotation (measured kinematics), "
-                 "steered as stroke: phi0 (pitch), dPhi (roll), kappa (yaw), f (lift)")
 
 
 def _coefficients(name: str, values, n_max: int) -> tuple[float, ...]:
@@ -150,7 +146,25 @@ def fourier_angles(t, u, P, wing):
 def fourier_wing(t, u, P, wing):
     """Stroke and rotation angles (6 floats, as :func:`mfi.kinematics.paper.angles`).
 
-    The deviation is left out; the aerodynamics use :func:`fourier_angles`.
+    The deviation is left out; the aerodynamics use :func:`fourier_angles`
+    (:attr:`~mfi.kinematics.family.Family.wing_with_deviation`).
     """
     a = fourier_angles(t, u, P, wing)
     return a[0], a[1], a[2], a[6], a[7], a[8]
+
+
+def preset_coefficients(preset) -> FourierKinematics:
+    """The coefficients a ``fourier`` model flies when given none: the preset's
+    (``[kinematics.fourier]``), else the symmetric eq. 8 wingbeat of its amplitudes."""
+    w = preset.wing
+    return preset.fourier or FourierKinematics.eq8(w.stroke_amplitude, w.rotation_amplitude)
+
+
+FOURIER = Family("fourier", ("phi0", "dPhi", "kappa", "f"), ("rad", "rad", "1", "Hz"),
+                 (-_DEG15, -_DEG15, -1.0), (_DEG15, _DEG15, 1.0),
+                 "Fourier series of stroke, deviation and rotation (measured kinematics), "
+                 "steered as stroke: phi0 (pitch), dPhi (roll), kappa (yaw), f (lift)",
+                 wing=fourier_wing, wing_with_deviation=fourier_angles,
+                 coefficients=preset_coefficients,
+                 # steered as stroke, so the LQR takes the stroke family's weights
+                 lqr_weights=(("velocity_clip_mps", 0.35),))

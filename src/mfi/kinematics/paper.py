@@ -19,8 +19,8 @@ rotation amplitudes, about ``Upsilon_0`` (the preset's rotation amplitude, pi/4 
     (:func:`mfi.identify.lift_maximum`, cached by :func:`mfi.cache.lift_maximum`).  The paper
     picks ``pi/4`` because "lift is maximal at an angle of attack of 45 deg"; on this model the
     maximum lies higher, and about it ``gamma`` only lowers one wing's lift, so the roll map is
-    odd and monotone.  It runs the ``paper`` kernel (code 0): only the packed ``Upsilon_0``
-    differs (:attr:`mfi.model.Model.nominal_rotation_amplitude`).
+    odd and monotone.  It flies the ``paper`` wing (:func:`paper_wing`): only the packed
+    ``Upsilon_0`` differs (:attr:`mfi.model.Model.nominal_rotation_amplitude`).
 
 Each wingbeat starts at stroke reversal (``phi = Phi``, ``vartheta = 0``), so the angles are
 continuous across wingbeat boundaries.
@@ -30,35 +30,29 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from mfi.jit import njit
 from mfi.kinematics.family import Family
-from mfi.slots import I_KIN, I_PHI, I_UPS0
+from mfi.slots import I_PHI, I_UPS0
 
-__all__ = ["PAPER", "ANTISYMMETRIC", "PAPER_LIFTMAX", "angles", "upsilon_pair", "paper_wing"]
+__all__ = ["PAPER", "ANTISYMMETRIC", "PAPER_LIFTMAX", "angles", "upsilon_ramp",
+           "upsilon_antisymmetric", "paper_wing", "antisymmetric_wing"]
 
 _ALPHA = ("alpha_r", "alpha_l", "gamma", "f")
 _UNITS = ("1", "1", "1", "Hz")
-PAPER = Family("paper", 0, _ALPHA, _UNITS, (-1.0, -1.0, -1.0), (1.0, 1.0, 1.0),
-               "paper eq. 8: flip timing alpha_r, alpha_l (pitch, yaw), rotation amplitude "
-               "gamma (roll), frequency f (lift)", pitch_priority=True)
-ANTISYMMETRIC = Family("antisymmetric", 1, _ALPHA, _UNITS, (-1.0, -1.0, -1.0), (1.0, 1.0, 1.0),
-                       "paper eq. 8 with gamma raising one wing's rotation amplitude and "
-                       "lowering the other's (a monotone roll map)", pitch_priority=True)
-# the same kernel as PAPER (code 0): the variant differs only in the packed Upsilon_0
-PAPER_LIFTMAX = Family("paper-liftmax", PAPER.code, _ALPHA, _UNITS, (-1.0, -1.0, -1.0),
-                       (1.0, 1.0, 1.0),
-                       "paper eq. 8 about the model's lift maximum: nominal rotation amplitude "
-                       "identified as the amplitude of largest mean lift", pitch_priority=True,
-                       lift_max_nominal=True)
+_K_ROLL = 0.125 * math.pi  # pi/8: the rotation amplitude gamma = 1 adds [rad]
 
 
 @njit(cache=True)
-def upsilon_pair(gamma, code, base=0.25 * math.pi):
-    """Rotation amplitudes ``(Upsilon_r, Upsilon_l)`` [rad] for ``gamma`` and family code."""
-    k = 0.125 * math.pi
-    if code == 0:
-        return base + k * max(gamma, 0.0), base + k * max(-gamma, 0.0)
+def upsilon_ramp(gamma, base=0.25 * math.pi):
+    """Rotation amplitudes ``(Upsilon_r, Upsilon_l)`` [rad] of eq. 8 as printed (``paper``)."""
+    k = _K_ROLL
+    return base + k * max(gamma, 0.0), base + k * max(-gamma, 0.0)
+
+
+@njit(cache=True)
+def upsilon_antisymmetric(gamma, base=0.25 * math.pi):
+    """Rotation amplitudes ``(Upsilon_r, Upsilon_l)`` [rad] of the ``antisymmetric`` input."""
+    k = _K_ROLL
     return base + k * gamma, base - k * gamma
 
 
@@ -98,8 +92,32 @@ def angles(t, f, Phi, alpha, ups):
 
 @njit(cache=True)
 def paper_wing(t, u, P, wing):
-    """Angles (6 floats, as :func:`angles`) of wing 0 (right) or 1 (left), paper families."""
-    ups_r, ups_l = upsilon_pair(u[2], int(P[I_KIN]), P[I_UPS0])
+    """Angles (6 floats, as :func:`angles`) of wing 0 (right) or 1 (left), eq. 8 as printed."""
+    ups_r, ups_l = upsilon_ramp(u[2], P[I_UPS0])
     if wing == 0:
         return angles(t, u[3], P[I_PHI], u[0], ups_r)
     return angles(t, u[3], P[I_PHI], u[1], ups_l)
+
+
+@njit(cache=True)
+def antisymmetric_wing(t, u, P, wing):
+    """Angles (6 floats, as :func:`angles`) of wing 0 (right) or 1 (left), ``antisymmetric``."""
+    ups_r, ups_l = upsilon_antisymmetric(u[2], P[I_UPS0])
+    if wing == 0:
+        return angles(t, u[3], P[I_PHI], u[0], ups_r)
+    return angles(t, u[3], P[I_PHI], u[1], ups_l)
+
+
+PAPER = Family("paper", _ALPHA, _UNITS, (-1.0, -1.0, -1.0), (1.0, 1.0, 1.0),
+               "paper eq. 8: flip timing alpha_r, alpha_l (pitch, yaw), rotation amplitude "
+               "gamma (roll), frequency f (lift)", wing=paper_wing, roll_map=upsilon_ramp,
+               pitch_priority=True)
+ANTISYMMETRIC = Family("antisymmetric", _ALPHA, _UNITS, (-1.0, -1.0, -1.0), (1.0, 1.0, 1.0),
+                       "paper eq. 8 with gamma raising one wing's rotation amplitude and "
+                       "lowering the other's (a monotone roll map)", wing=antisymmetric_wing,
+                       roll_map=upsilon_antisymmetric, pitch_priority=True)
+# the same wing as PAPER: the variant differs only in the packed Upsilon_0
+PAPER_LIFTMAX = Family("paper-liftmax", _ALPHA, _UNITS, (-1.0, -1.0, -1.0), (1.0, 1.0, 1.0),
+                       "paper eq. 8 about the model's lift maximum: nominal rotation amplitude "
+                       "identified as the amplitude of largest mean lift", wing=paper_wing,
+                       roll_map=upsilon_ramp, pitch_priority=True, lift_max_nominal=True)

@@ -25,8 +25,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from mfi.jit import njit
 from mfi.kinematics.family import Family
 from mfi.kinematics.paper import angles
 from mfi.slots import I_PHI, I_UPS0
@@ -34,10 +33,6 @@ from mfi.slots import I_PHI, I_UPS0
 __all__ = ["STROKE", "stroke_wing"]
 
 _DEG15 = math.radians(15.0)
-STROKE = Family("stroke", 2, ("phi0", "dPhi", "kappa", "f"), ("rad", "rad", "1", "Hz"),
-                (-_DEG15, -_DEG15, -1.0), (_DEG15, _DEG15, 1.0),
-                "mean stroke offset phi0 (pitch), differential stroke amplitude dPhi (roll), "
-                "antisymmetric flip timing kappa (yaw), frequency f (lift)")
 
 
 @njit(cache=True)
@@ -47,3 +42,13 @@ def stroke_wing(t, u, P, wing):
     phi, dphi, ddphi, th, dth, ddth = angles(t, u[3], P[I_PHI] + side * u[1], side * u[2],
                                              P[I_UPS0])
     return u[0] + phi, dphi, ddphi, th, dth, ddth
+
+
+STROKE = Family("stroke", ("phi0", "dPhi", "kappa", "f"), ("rad", "rad", "1", "Hz"),
+                (-_DEG15, -_DEG15, -1.0), (_DEG15, _DEG15, 1.0),
+                "mean stroke offset phi0 (pitch), differential stroke amplitude dPhi (roll), "
+                "antisymmetric flip timing kappa (yaw), frequency f (lift)", wing=stroke_wing,
+                # with real pitch authority a faster horizontal approach no longer drives pitch
+                # into a saturated limit cycle: 0.35 m/s recovers the paper's scenario in 36
+                # wingbeats, not 41
+                lqr_weights=(("velocity_clip_mps", 0.35),))

@@ -7,21 +7,36 @@ sensor models share; :mod:`mfi.sensing.ideal` the exact-state sensor, a Gaussian
 and the estimator that passes a full-state measurement through; :mod:`mfi.sensing.sensors` a rate
 gyro (and halteres), an accelerometer, a compass, motion capture and an estimator from motion
 capture and the gyro; :mod:`mfi.sensing.onboard` ocelli, ventral optic flow and a time-of-flight
-range sensor; :mod:`mfi.sensing.suites` the named sensor suites and their files.
+range sensor; :mod:`mfi.sensing.suites` the named sensor suites and their files;
+:mod:`mfi.sensing.sensor_types` the sensor types by name (where a new sensor is registered);
+:mod:`mfi.sensing.quantities` the words sensors declare themselves in; and
+:mod:`mfi.sensing.estimators` the estimators by name.
+
+The names below load their module on first use (PEP 562), so that the registries of suites
+and estimators, and the command-line help made from them, load no sensor model (numba).
 """
 
-from mfi.sensing.ideal import FullStateEstimator, IdealStateSensor, NoisyStateSensor
-from mfi.sensing.onboard import Ocelli, OpticFlow, TimeOfFlight
-from mfi.sensing.protocol import Estimator, Samples, Sensor
-from mfi.sensing.sensors import (
-    Accelerometer,
-    Compass,
-    Haltere,
-    MocapGyroEstimator,
-    MotionCapture,
-    RateGyro,
-)
+import importlib
 
-__all__ = ["Accelerometer", "Compass", "Estimator", "FullStateEstimator", "Haltere",
-           "IdealStateSensor", "MocapGyroEstimator", "MotionCapture", "NoisyStateSensor",
-           "Ocelli", "OpticFlow", "RateGyro", "Samples", "Sensor", "TimeOfFlight"]
+#: public name -> the module that defines it
+_HOME = {
+    "FullStateEstimator": "ideal", "IdealStateSensor": "ideal", "NoisyStateSensor": "ideal",
+    "Ocelli": "onboard", "OpticFlow": "onboard", "TimeOfFlight": "onboard",
+    "Estimator": "protocol", "Samples": "protocol", "Sensor": "protocol",
+    "Accelerometer": "sensors", "Compass": "sensors", "Haltere": "sensors",
+    "MocapGyroEstimator": "sensors", "MotionCapture": "sensors", "RateGyro": "sensors"}
+
+__all__ = sorted(_HOME)
+
+
+def __getattr__(name: str):
+    if name in _HOME:
+        # lazy: start-up time (the sensor models load numba)
+        value = getattr(importlib.import_module(f"mfi.sensing.{_HOME[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_HOME))

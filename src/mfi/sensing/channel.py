@@ -27,46 +27,26 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from mfi.body import interpolate_state
 from mfi.errors import MfiInputError
+from mfi.rotations import quat_from_rotvec, quat_multiply, rotation_angle  # re-exported
+from mfi.sensing.quantities import EXPECTED
 
 __all__ = ["NOMINAL_RATE_HZ", "ChainSensor", "quat_multiply", "quat_from_rotvec",
            "rotation_angle", "interpolate_state", "delay_push", "delay_at", "check_scalar",
            "check_vector"]
 
-NOMINAL_RATE_HZ = 129.67  # hover frequency of the reference preset (docs/model.md)
+#: The hover frequency of the reference preset ``mfi``, ``f0 = sqrt(m g / a)`` = 129.67 Hz to
+#: 0.01 Hz (docs/model.md, "hover frequency"): the sensors' one copy of it, the wingbeat rate
+#: they assume where no model is at hand (the first interval of a boundary-sampled sensor, the
+#: haltere's default bandwidth and the ``onboard`` suite's, the mocap-gyro velocity window).
+#: Outputs were computed with this rounded value, so it is not derived from a model.
+NOMINAL_RATE_HZ = 129.67
 _SNAP = 1e-9  # fraction of a sample interval within which two times count as equal
-
-
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a (x) b`` of quaternions (4,) scalar first."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw])
-
-
-def quat_from_rotvec(r: np.ndarray) -> np.ndarray:
-    """Unit quaternion (4,) of the rotation by angle ``|r|`` [rad] about ``r / |r|``."""
-    r = np.asarray(r, dtype=float)
-    a = float(np.linalg.norm(r))
-    if a == 0.0:
-        return np.array([1.0, 0.0, 0.0, 0.0])
-    v = math.sin(a / 2) * r / a
-    return np.array([math.cos(a / 2), v[0], v[1], v[2]])
-
-
-def rotation_angle(q_a: np.ndarray, q_b: np.ndarray) -> float:
-    """Angle [rad] in [0, pi] of the rotation ``q_a^-1 (x) q_b`` between two attitudes."""
-    qa = np.asarray(q_a, dtype=float) / np.linalg.norm(q_a)
-    qb = np.asarray(q_b, dtype=float) / np.linalg.norm(q_b)
-    c = abs(float(np.dot(qa, qb)))  # scalar part of q_a^* q_b, either sign of the double cover
-    return 2.0 * math.acos(min(c, 1.0))
 
 
 def delay_push(line: tuple, t_s: float, x: np.ndarray, a_b: np.ndarray, latency_s: float,
@@ -123,8 +103,9 @@ def check_vector(value, n: int, what: str, lo: float | None = None) -> np.ndarra
 class ChainSensor:
     """Base of the sensor models: the error chain of the module docstring.
 
-    Subclasses set ``size`` (a class attribute), give ``name`` a default and implement
-    ``_truth(x, a_b) -> z (size,)``.  Parameters (units those of the reading):
+    Subclasses set ``size``, ``measures`` and ``layout`` (class attributes,
+    :mod:`mfi.sensing.quantities`), give ``name`` a default and implement
+    ``expected(x, a_b) -> z (size,)``.  Parameters (units those of the reading):
 
     rate_hz : samples per second on the sensor's clock, ``t = m / rate_hz``; 0: one sample at
         each wingbeat boundary.
@@ -155,6 +136,11 @@ class ChainSensor:
     name: str = "sensor"
 
     size = 0
+    #: what the reading measures (names of :data:`mfi.sensing.quantities.QUANTITIES`)
+    measures: ClassVar[frozenset] = frozenset()
+    #: how the reading reads (:data:`mfi.sensing.quantities.LAYOUTS`); by default only
+    #: through :meth:`expected`
+    layout: ClassVar[str] = EXPECTED
     #: the reading is an angle [rad]: the low-pass works on wrapped differences
     angular = False
 
@@ -173,8 +159,15 @@ class ChainSensor:
         if not (isinstance(self.name, str) and self.name):
             raise MfiInputError(f"{cls}.name must be a non-empty string, got {self.name!r}")
 
-    def _truth(self, x: np.ndarray, a_b: np.ndarray) -> np.ndarray:
+    def expected(self, x: np.ndarray, a_b: np.ndarray) -> np.ndarray:
+        """The ideal reading ``h(x, a_b)`` (size,) (:class:`mfi.sensing.protocol.Sensor`)."""
         raise NotImplementedError
+
+    def white_sigma(self, dt: float) -> np.ndarray:
+        """Standard deviation (size,) of one sample's white noise at the interval ``dt`` [s]:
+        ``sqrt(noise_sigma^2 + noise_density^2 / dt)`` (the module docstring)."""
+        return np.full(self.size, math.sqrt(self.noise_sigma ** 2
+                                            + self.noise_density ** 2 / dt))
 
     def init(self, rng: np.random.Generator) -> tuple:
         return (None, (), None, np.zeros(self.size))
@@ -193,7 +186,7 @@ class ChainSensor:
         a_b = np.zeros(3) if a_b is None else a_b
         line = delay_push(line, t_s, x, a_b, self.latency_s, dt)
         xd, ad = delay_at(line, float(t_s) - self.latency_s, dt)
-        z = (1.0 + self.scale_error) * self._truth(xd, ad)
+        z = (1.0 + self.scale_error) * self.expected(xd, ad)
         if zf is None or math.isinf(self.bandwidth_hz) or not np.all(np.isfinite(zf)):
             zf = z
         else:

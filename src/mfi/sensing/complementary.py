@@ -47,14 +47,25 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mfi.body import rotation_matrix
-from mfi.sensing.channel import quat_from_rotvec, quat_multiply
+from mfi.errors import MfiInputError
+from mfi.rotations import quat_from_rotvec, quat_multiply, rotation_matrix, yaw_from_quat
 from mfi.sensing.ekf import Channel, initial_guess, sample_events, undo_lowpass
-from mfi.sensing.process import HoverProcess, wingbeat_deviation, wrap_angle
+from mfi.sensing.process import FORCE, TORQUE, HoverProcess, wingbeat_deviation, wrap_angle
+from mfi.sensing.quantities import COMPLEMENTARY_READS, POSE_POS, POSE_QUAT
+from mfi.slots import OMEGA, POS, POS0, QUAT, VEL, VEL0
 
 __all__ = ["ComplementaryFilter", "CFMemory"]
 
 _EZ = np.r_[0.0, 0.0, 1.0]
+_XYZ = [POS0, POS0 + 1, POS0 + 2]  # the position's indices in the state
+_Z = POS0 + 2  # the height
+_V_XY = slice(VEL0, VEL0 + 2)  # the horizontal velocity
+
+
+def _layout(ch: Channel) -> str:
+    """The layout of the channel's sensor (:data:`mfi.sensing.quantities.LAYOUTS`); a channel
+    made without one reads as its kind."""
+    return getattr(ch.sensor, "layout", ch.kind)
 
 
 class CFMemory(NamedTuple):
@@ -70,10 +81,6 @@ class CFMemory(NamedTuple):
     t_start: float
     history: tuple = ()
     accel_bias: np.ndarray | None = None
-
-
-def _yaw(q) -> float:
-    return math.atan2(2.0 * (q[0] * q[3] + q[1] * q[2]), 1.0 - 2.0 * (q[2] ** 2 + q[3] ** 2))
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,9 +110,18 @@ class ComplementaryFilter:
 
     @classmethod
     def build(cls, process: HoverProcess, channels, **gains) -> ComplementaryFilter:
-        from mfi.errors import MfiInputError
-
-        if not any(c.kind in ("gyro", "state") for c in channels):
+        """The filter on ``channels`` (:func:`mfi.sensing.ekf.channels_of`); a one-line
+        :class:`MfiInputError` for a sensor of a layout it cannot read (it would otherwise be
+        ignored) or a suite without a rate sensor."""
+        for c in channels:
+            layout = _layout(c)
+            if layout not in COMPLEMENTARY_READS:
+                raise MfiInputError(
+                    f"estimator 'complementary' cannot use sensor {c.name!r} (it measures "
+                    f"{'/'.join(sorted(getattr(c.sensor, 'measures', ()))) or 'nothing'} in "
+                    f"layout {layout!r}; the filter reads only {sorted(COMPLEMENTARY_READS)}); "
+                    "remove it from the suite or pass --estimator ekf")
+        if not any(c.kind in ("body_rate", "state") for c in channels):
             raise MfiInputError("estimator 'complementary' needs a rate gyro (or haltere)")
         return cls(process=process, channels=tuple(channels), **gains)
 
@@ -125,7 +141,7 @@ class ComplementaryFilter:
             table = wingbeat_deviation(self.model, self.process,
                                        self.process.compose(e.xbar, 0.0), u)
         run = _CF(self, e, u, f, table)
-        mocap = any(c.kind in ("mocap", "state") for c in self.channels)
+        mocap = any(c.kind in ("pose", "state") for c in self.channels)
         for t, ch, yy in sample_events(self.channels, y):
             run.advance(t)
             run.sample(t, ch, np.asarray(yy, dtype=float), mocap)
@@ -169,7 +185,7 @@ class _CF:
             (ta, xa), (tb, xb) = h[j], h[j + 1]
             w = (tau - ta) / (tb - ta) if tb > ta else 1.0
             xf = (1.0 - w) * xa + w * xb
-            xf[6:10] /= np.linalg.norm(xf[6:10])
+            xf[QUAT] /= np.linalg.norm(xf[QUAT])
         return self.proc.smooth(xf, 0.0, dev=self.dev(tau))
 
     def dev(self, t: float, latency: float = 0.0) -> tuple:
@@ -183,37 +199,38 @@ class _CF:
         if dt <= 0.0:
             return
         x = self.x
-        q = quat_multiply(x[6:10], quat_from_rotvec(x[10:13] * dt))
-        R = rotation_matrix(x[6:10])
-        wr = self.proc.wrench(self.u, R.T @ x[3:6], x[10:13])
-        a = R @ wr[0:3] / self.proc.mass_kg
+        q = quat_multiply(x[QUAT], quat_from_rotvec(x[OMEGA] * dt))
+        R = rotation_matrix(x[QUAT])
+        wr = self.proc.wrench(self.u, R.T @ x[VEL], x[OMEGA])
+        a = R @ wr[FORCE] / self.proc.mass_kg  # in W
         a[2] -= self.proc.g
         a[0:2] += self.a_b
-        x[0:3] += x[3:6] * dt + 0.5 * a * dt * dt
-        x[3:6] += a * dt
+        x[POS] += x[VEL] * dt + 0.5 * a * dt * dt
+        x[VEL] += a * dt
         Iw = self.proc.inertia
-        x[10:13] += (wr[3:6] - np.cross(x[10:13], Iw * x[10:13])) / Iw * dt
-        x[6:10] = q / np.linalg.norm(q)
+        x[OMEGA] += (wr[TORQUE] - np.cross(x[OMEGA], Iw * x[OMEGA])) / Iw * dt
+        x[QUAT] = q / np.linalg.norm(q)
         self.t = t
         if self.delayed:
             self.history.append((t, self._full(t)))
 
     def _correct_attitude(self, w_mes: np.ndarray, dt: float) -> None:
         cf = self.cf
-        q = quat_multiply(self.x[6:10], quat_from_rotvec(cf.k_P * w_mes * dt))
-        self.x[6:10] = q / np.linalg.norm(q)
+        q = quat_multiply(self.x[QUAT], quat_from_rotvec(cf.k_P * w_mes * dt))
+        self.x[QUAT] = q / np.linalg.norm(q)
         self.b = self.b - cf.k_I * w_mes * dt
-        self.x[10:13] -= -cf.k_I * w_mes * dt  # the held rate is (gyro - bias)
+        self.x[OMEGA] -= -cf.k_I * w_mes * dt  # the held rate is (gyro - bias)
 
     def _observe(self, axes, err: np.ndarray, dt: float, w_n: float) -> None:
+        """Second-order observer of the positions ``axes`` (state indices) and their
+        velocities."""
         cf = self.cf
         self.x[axes] += 2.0 * cf.zeta * w_n * dt * err
-        self.x[[i + 3 for i in axes]] += w_n * w_n * dt * err
+        self.x[[i + VEL0 - POS0 for i in axes]] += w_n * w_n * dt * err
 
     def sample(self, t: float, ch: Channel, y: np.ndarray, have_position: bool) -> None:
-        from mfi.sensing.onboard import Ocelli, OpticFlow, TimeOfFlight
-        from mfi.sensing.sensors import Compass
-
+        """Correct the state by sample ``y``, read by the layout of its sensor."""
+        layout = _layout(ch)
         y, _, self.last[ch.name] = undo_lowpass(ch, self.last.get(ch.name), t, y)
         if y is None or not np.all(np.isfinite(y)):
             return
@@ -224,45 +241,46 @@ class _CF:
         # the difference applied now (the rate in a 10 ms old optic-flow reading is not
         # today's: in the first wingbeats it changes by several rad/s within 10 ms)
         xs = self.x if ch.latency_s <= 0.0 else self.at(t - ch.latency_s)
-        R = rotation_matrix(xs[6:10])
-        if ch.kind == "gyro":
+        R = rotation_matrix(xs[QUAT])
+        if ch.kind == "body_rate":
             if xs is self.x:
-                self.x[10:13] = y - dw - self.b
+                self.x[OMEGA] = y - dw - self.b
             else:
-                self.x[10:13] += y - dw - self.b - xs[10:13]
-        elif ch.kind in ("mocap", "state"):
-            q_y = y[3:7] if ch.kind == "mocap" else y[6:10]
+                self.x[OMEGA] += y - dw - self.b - xs[OMEGA]
+        elif ch.kind in ("pose", "state"):
+            q_y = y[POSE_QUAT] if ch.kind == "pose" else y[QUAT]
+            p_y = y[POSE_POS] if ch.kind == "pose" else y[POS]
             q_ref = quat_multiply(q_y / np.linalg.norm(q_y), quat_from_rotvec(-dth))
             Rt = R.T @ rotation_matrix(q_ref)
             self._correct_attitude(0.5 * np.r_[Rt[2, 1] - Rt[1, 2], Rt[0, 2] - Rt[2, 0],
                                                Rt[1, 0] - Rt[0, 1]], dt)
-            self._observe([0, 1, 2], y[0:3] - R @ dp - xs[0:3], dt, self.cf.w_n)
+            self._observe(_XYZ, p_y - R @ dp - xs[POS], dt, self.cf.w_n)
             if ch.kind == "state":
-                self.x[10:13] = y[10:13] - dw - self.b
-        elif isinstance(ch.sensor, Ocelli) and np.allclose(ch.sensor.light_w, (0, 0, 1)):
+                self.x[OMEGA] = y[OMEGA] - dw - self.b
+        elif layout == "tilt":
             lx, ly = -y[1] / ch.sensor.gain, y[0] / ch.sensor.gain
             l_b = np.r_[lx, ly, math.sqrt(max(1.0 - lx * lx - ly * ly, 0.0))]
             l_smooth = rotation_matrix(quat_from_rotvec(dth)) @ l_b
             self._correct_attitude(np.cross(l_smooth, R.T @ _EZ), dt)
-        elif isinstance(ch.sensor, Compass):
-            q_full = quat_multiply(xs[6:10], quat_from_rotvec(dth))
-            r = float(wrap_angle(y[0] - _yaw(q_full)))
+        elif layout == "heading":
+            q_full = quat_multiply(xs[QUAT], quat_from_rotvec(dth))
+            r = float(wrap_angle(y[0] - yaw_from_quat(q_full)))
             self._correct_attitude(self.cf.k_psi * r * (R.T @ _EZ), dt)
         elif have_position:
             return
-        elif isinstance(ch.sensor, TimeOfFlight):
+        elif layout == "ground_range":
             x_full = self.proc.compose(xs, 0.0, dev=(dp, dv, dth, dw))
-            Rf = rotation_matrix(x_full[6:10])
+            Rf = rotation_matrix(x_full[QUAT])
             z_full = ch.sensor.ground_z_m + float(y[0]) * Rf[2, 2]
-            self._observe([2], np.r_[z_full - (R @ dp)[2] - xs[2]], dt, self.cf.w_n_tof)
-        elif isinstance(ch.sensor, OpticFlow):
+            self._observe([_Z], np.r_[z_full - (R @ dp)[2] - xs[_Z]], dt, self.cf.w_n_tof)
+        elif layout == "ventral_flow":
             x_full = self.proc.compose(xs, 0.0, dev=(dp, dv, dth, dw))
-            Rf = rotation_matrix(x_full[6:10])
-            d = (x_full[2] - ch.sensor.ground_z_m) / max(Rf[2, 2], 0.1)
-            w = x_full[10:13]
-            v_b = Rf.T @ x_full[3:6]
+            Rf = rotation_matrix(x_full[QUAT])
+            d = (x_full[_Z] - ch.sensor.ground_z_m) / max(Rf[2, 2], 0.1)
+            w = x_full[OMEGA]
+            v_b = Rf.T @ x_full[VEL]
             v_b[0:2] = d * np.r_[y[0] + w[1], y[1] - w[0]]
             v_ref = Rf @ v_b - R @ dv
-            innov = v_ref[0:2] - xs[3:5]
-            self.x[3:5] += self.cf.k_v * dt * innov
+            innov = v_ref[0:2] - xs[_V_XY]
+            self.x[_V_XY] += self.cf.k_v * dt * innov
             self.a_b += self.cf.k_a * dt * innov

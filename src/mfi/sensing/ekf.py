@@ -27,14 +27,36 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mfi.body import rotation_matrix
-from mfi.sensing.channel import quat_from_rotvec, quat_multiply
-from mfi.sensing.process import HoverProcess, quat_log, skew, wingbeat_deviation, wrap_angle
+from mfi.rotations import (
+    quat_from_euler,
+    quat_from_rotvec,
+    quat_log,
+    quat_multiply,
+    rotation_matrix,
+    skew,
+)
+from mfi.sensing.process import (
+    E_OMEGA,
+    E_POS,
+    E_ROT,
+    E_VEL,
+    N_ERROR,
+    HoverProcess,
+    wingbeat_deviation,
+    wrap_angle,
+)
+from mfi.sensing.quantities import LEFT_OUT_BY_FILTERS, POSE_POS, POSE_QUAT, check_declared
+from mfi.slots import N_STATE, OMEGA, POS, POS0, QUAT, QUAT0, VEL
 
 __all__ = ["ExtendedKalmanFilter", "EKFMemory", "Lag", "Channel", "channels_of",
            "undo_lowpass", "initial_guess", "sample_events", "measured_events"]
 
-N_ERR = 15
+N_ERR = N_ERROR + 3  # the error state: [dp, dv, dth, dw] (N_ERROR) and the gyro bias (3)
+E_GYRO_BIAS = slice(N_ERROR, N_ERR)  # the gyro bias in the error state
+B_GYRO = slice(0, 3)  # the gyro bias in the biases (after it: the sensors' own)
+_PV = slice(POS0, VEL.stop)  # position and velocity in the state
+#: the layouts the EKF reads directly; every other one through the sensor's ``expected``
+DIRECT = ("state", "pose", "body_rate")
 SIGMA_FLOOR = 1e-9  # [SI] smallest noise standard deviation a sample is given
 _CONJ = np.r_[1.0, -1.0, -1.0, -1.0]
 
@@ -43,10 +65,12 @@ _CONJ = np.r_[1.0, -1.0, -1.0, -1.0]
 class Channel:
     """How the filters read one sensor.
 
-    kind : ``"state"`` (13: the full state), ``"mocap"`` (7: position, quaternion),
-        ``"gyro"`` (3: body rate plus bias) or ``"reading"`` (any other sensor, through its own
-        ideal reading ``h(x)``, Jacobian by forward differences).
-    sigma : (size,) standard deviation of one sample's white noise.
+    kind : the sensor's layout where the EKF reads it directly (:data:`DIRECT`): ``"state"``
+        (13: the full state), ``"pose"`` (7: position, quaternion), ``"body_rate"`` (3: body
+        rate plus bias); else ``"reading"`` (any other sensor, through its expected value
+        ``h(x)``, Jacobian by forward differences).
+    sigma : standard deviation of one sample's white noise (the sensor's ``white_sigma``:
+        (size,), for ``state`` and ``pose`` (12,) and (6,) in the error coordinates).
     lowpass_hz : the sensor's first-order low-pass (``inf``: none), undone before use.
     bias_at : index in the error state of the first component of the sensor's own bias
         (``kind = "reading"``), estimated by the EKF; -1: none (the sensor has no bias).
@@ -73,45 +97,42 @@ class Channel:
                                                                  * dt)
 
 
-def _white_sigma(sensor, dt: float, size: int) -> np.ndarray:
-    s2 = getattr(sensor, "noise_sigma", 0.0) ** 2 + getattr(sensor, "noise_density", 0.0) ** 2 / dt
-    return np.full(size, math.sqrt(s2))
-
-
-def channels_of(sensors, wingbeat_hz: float) -> tuple[Channel, ...]:
-    """The :class:`Channel` of each sensor the filters use (accelerometers are left out: the
-    flapping vibration swamps the attitude information in their reading).  A reading sensor
-    with a bias (constant or walking) gets its bias a place in the EKF's error state after the
-    gyro bias (``bias_at``, in sensor order)."""
-    from mfi.sensing.ideal import IdealStateSensor, NoisyStateSensor
-    from mfi.sensing.sensors import Accelerometer, MotionCapture, RateGyro
-
+def channels_of(sensors, wingbeat_hz: float,
+                leave_out: frozenset = LEFT_OUT_BY_FILTERS) -> tuple[Channel, ...]:
+    """The :class:`Channel` of each sensor the filters use, from the sensors' declarations
+    alone (:class:`mfi.sensing.protocol.Sensor`: ``layout``, ``measures``, ``white_sigma`` and
+    the optional ``latency_s``, ``bandwidth_hz``, ``bias``, ``bias_walk_density``,
+    ``angular``).  A sensor that measures nothing but quantities in ``leave_out`` is left out
+    (the accelerometer: the flapping vibration swamps the attitude information in its reading).
+    The layouts ``state``, ``pose`` and ``body_rate`` are read directly (:data:`DIRECT`); every
+    other sensor through its ``expected`` (kind ``"reading"``), and if it has a bias (constant
+    or walking) its bias gets a place in the EKF's error state after the gyro bias
+    (``bias_at``, in sensor order)."""
     out, n_bias = [], 0
     for s in sensors:
         rate = float(getattr(s, "rate_hz", 0.0))
         dt = 1.0 / (rate if rate > 0 else wingbeat_hz)
         lat = float(getattr(s, "latency_s", 0.0))
         bw = float(getattr(s, "bandwidth_hz", math.inf))
-        if isinstance(s, Accelerometer):
+        check_declared(s)
+        if s.measures and s.measures <= leave_out:
             continue
-        if isinstance(s, IdealStateSensor | NoisyStateSensor):
-            sig = np.asarray(getattr(s, "sigma", np.zeros(13)), dtype=float)
-            # noise on the quaternion's components is about half the rotation angle's
-            sigma = np.r_[sig[0:6], 2.0 * sig[7:10], sig[10:13]]
-            out.append(Channel(s.name, "state", 13, sigma, sensor=s))
-        elif isinstance(s, MotionCapture):
-            sigma = np.r_[[s.position_sigma_m] * 3, [s.attitude_sigma_rad] * 3]
-            out.append(Channel(s.name, "mocap", 7, sigma, lat, sensor=s))
-        elif isinstance(s, RateGyro):
-            out.append(Channel(s.name, "gyro", 3, _white_sigma(s, dt, 3), lat, bw, sensor=s))
-        elif hasattr(s, "_truth"):
+        kind = s.layout if s.layout in DIRECT else "reading"
+        if kind == "state":
+            out.append(Channel(s.name, kind, N_STATE, s.white_sigma(dt), sensor=s))
+        elif kind == "pose":
+            out.append(Channel(s.name, kind, int(s.size), s.white_sigma(dt), lat, sensor=s))
+        elif kind == "body_rate":
+            out.append(Channel(s.name, kind, int(s.size), s.white_sigma(dt), lat, bw,
+                               sensor=s))
+        else:
             size = int(s.size)
             b_sig = float(np.sqrt(np.mean(np.square(getattr(s, "bias", 0.0)))))
             walk = float(getattr(s, "bias_walk_density", 0.0))
             at = -1
             if b_sig > 0.0 or walk > 0.0:
                 at, n_bias = N_ERR + n_bias, n_bias + size
-            out.append(Channel(s.name, "reading", size, _white_sigma(s, dt, size), lat, bw,
+            out.append(Channel(s.name, kind, size, s.white_sigma(dt), lat, bw,
                                bool(getattr(s, "angular", False)), sensor=s, bias_at=at,
                                bias_sigma=b_sig, bias_walk=walk))
     return tuple(out)
@@ -267,7 +288,8 @@ class ExtendedKalmanFilter:
     def _first(self, t_s: float, y: dict):
         """The first boundary: every sample is of the first state (the delay lines hold it)."""
         xbar = self.process.smooth(initial_guess(self.channels, y), 0.0)
-        st = _Run(self, (xbar, np.zeros(self.n_err - 12), self.prior(), {}), (t_s, None, None),
+        st = _Run(self, (xbar, np.zeros(self.n_err - N_ERROR), self.prior(), {}),
+                  (t_s, None, None),
                   None, t_s)
         for tau, _, t, ch, yy in measured_events(self.channels, y, t_s):
             st.measure(t_s, ch, yy, self.init_iterations, tau, t)
@@ -294,7 +316,7 @@ class ExtendedKalmanFilter:
 
     def covariance(self, e: EKFMemory) -> np.ndarray:
         """Covariance (12, 12) of the error of the handed-over state ``[p, v, th_b, w]``."""
-        return e.P[:12, :12].copy()
+        return e.P[:N_ERROR, :N_ERROR].copy()
 
 
 def _first_sample(y: dict, ch: Channel):
@@ -309,13 +331,11 @@ def initial_guess(channels, y: dict) -> np.ndarray:
     """The state (13,) the first samples give without a prior: position and attitude from a
     full-state sensor or motion capture; else the tilt from ocelli looking at a light straight
     above (``l_b = R^T e_z``, the small-tilt branch), the heading from a compass and the height
-    from a time-of-flight range; the rate from a gyro; the rest zero (level, at the origin)."""
-    from mfi.body import quat_from_euler
-    from mfi.sensing.onboard import Ocelli, TimeOfFlight
-    from mfi.sensing.sensors import Compass
-
-    x = np.zeros(13)
-    x[6] = 1.0
+    from a time-of-flight range; the rate from a gyro; the rest zero (level, at the origin).
+    The sensors are known by their layouts (``pose``, ``tilt``, ``heading``, ``ground_range``,
+    ...: :data:`mfi.sensing.quantities.LAYOUTS`)."""
+    x = np.zeros(N_STATE)
+    x[QUAT0] = 1.0
     roll = pitch = yaw = 0.0
     full = False
     for ch in channels:
@@ -324,24 +344,30 @@ def initial_guess(channels, y: dict) -> np.ndarray:
             continue
         if ch.kind == "state":
             return v.copy()
-        if ch.kind == "mocap":
-            x[0:3], x[6:10] = v[0:3], v[3:7] / np.linalg.norm(v[3:7])
+        if ch.kind == "pose":
+            x[POS], x[QUAT] = v[POSE_POS], v[POSE_QUAT] / np.linalg.norm(v[POSE_QUAT])
             full = True
-        elif ch.kind == "gyro":
-            x[10:13] = v
-        elif isinstance(ch.sensor, Ocelli) and np.allclose(ch.sensor.light_w, (0, 0, 1)):
+        elif ch.kind == "body_rate":
+            x[OMEGA] = v
+        elif _layout(ch) == "tilt":
             lx, ly = -v[1] / ch.sensor.gain, v[0] / ch.sensor.gain
             lz = math.sqrt(max(1.0 - lx * lx - ly * ly, 0.0))
             roll, pitch = math.atan2(ly, lz), math.asin(max(-1.0, min(1.0, -lx)))
-        elif isinstance(ch.sensor, Compass):
+        elif _layout(ch) == "heading":
             yaw = float(v[0])
     if not full:
-        x[6:10] = quat_from_euler(roll, pitch, yaw)
+        x[QUAT] = quat_from_euler(roll, pitch, yaw)
         for ch in channels:
             v = _first_sample(y, ch)
-            if v is not None and isinstance(ch.sensor, TimeOfFlight):
-                x[2] = ch.sensor.ground_z_m + float(v[0]) * rotation_matrix(x[6:10])[2, 2]
+            if v is not None and _layout(ch) == "ground_range":
+                x[POS0 + 2] = (ch.sensor.ground_z_m
+                               + float(v[0]) * rotation_matrix(x[QUAT])[2, 2])
     return x
+
+
+def _layout(ch: Channel) -> str | None:
+    """The layout of the channel's sensor (None without one)."""
+    return getattr(ch.sensor, "layout", None)
 
 
 def sample_events(channels, y: dict):
@@ -395,7 +421,7 @@ class _Run:
     def _F(self) -> np.ndarray:
         n = self.ekf.n_err
         F = np.zeros((n, n))
-        F[:12, :12] = self.proc.error_jacobian(self.xbar, self.u)
+        F[:N_ERROR, :N_ERROR] = self.proc.error_jacobian(self.xbar, self.u)
         return F
 
     def predict(self, t: float) -> None:
@@ -473,7 +499,7 @@ class _Run:
         IKH = np.eye(n) - K @ H
         P = IKH @ prior_P @ IKH.T + K @ np.diag(sig ** 2) @ K.T
         G = np.eye(n)
-        G[6:9, 6:9] -= 0.5 * skew(dx[6:9])  # reset of the multiplicative attitude error
+        G[E_ROT, E_ROT] -= 0.5 * skew(dx[E_ROT])  # reset of the multiplicative attitude error
         self.P = G @ P @ G.T
 
     def _undo_lowpass(self, t: float, ch: Channel, y: np.ndarray):
@@ -506,47 +532,49 @@ def _sample_dt(ch: Channel, gap: float) -> float:
 
 def _inject(xbar, b, dx):
     x = xbar.copy()
-    x[0:6] += dx[0:6]
-    q = quat_multiply(xbar[6:10], quat_from_rotvec(dx[6:9]))
-    x[6:10] = q / np.linalg.norm(q)
-    x[10:13] += dx[9:12]
-    return x, b + dx[12:]
+    x[POS] += dx[E_POS]
+    x[VEL] += dx[E_VEL]
+    q = quat_multiply(xbar[QUAT], quat_from_rotvec(dx[E_ROT]))
+    x[QUAT] = q / np.linalg.norm(q)
+    x[OMEGA] += dx[E_OMEGA]
+    return x, b + dx[N_ERROR:]
 
 
 def _innovation(proc: HoverProcess, ch: Channel, xd, b, dev, y):
     """Residual, Jacobian (m, 15) and noise sigmas (m,) of sample ``y`` for smooth state ``xd``
     with the orbit's deviation ``dev``; ``(None, None, None)`` if nothing in it is usable."""
-    n_err = 12 + len(b)
+    n_err = N_ERROR + len(b)
     sig = ch.sigma
-    if ch.kind in ("state", "mocap"):
+    if ch.kind in ("state", "pose"):
         if ch.kind == "state":
             ys = proc.smooth(y, 0.0, dev=dev)
         else:
-            ys = np.zeros(13)
-            ys[0:3], ys[6:10] = y[0:3], y[3:7] / np.linalg.norm(y[3:7])
+            ys = np.zeros(N_STATE)
+            ys[POS], ys[QUAT] = y[POSE_POS], y[POSE_QUAT] / np.linalg.norm(y[POSE_QUAT])
             ys = proc.smooth(ys, 0.0, dev=dev)
-            ys[0:3] = y[0:3] - rotation_matrix(xd[6:10]) @ dev[0]
-        r_full = np.r_[ys[0:6] - xd[0:6], quat_log(quat_multiply(xd[6:10] * _CONJ, ys[6:10])),
-                       ys[10:13] - xd[10:13]]
-        rows = np.arange(12) if ch.kind == "state" else np.r_[0, 1, 2, 6, 7, 8]
+            ys[POS] = y[POSE_POS] - rotation_matrix(xd[QUAT]) @ dev[0]
+        r_full = np.r_[ys[_PV] - xd[_PV], quat_log(quat_multiply(xd[QUAT] * _CONJ, ys[QUAT])),
+                       ys[OMEGA] - xd[OMEGA]]
+        rows = np.arange(N_ERROR) if ch.kind == "state" else np.r_[E_POS, E_ROT]
         H = np.zeros((len(rows), n_err))
         H[np.arange(len(rows)), rows] = 1.0
         return r_full[rows], H, sig
-    if ch.kind == "gyro":
-        w = dev[3]
+    if ch.kind == "body_rate":
+        w = dev[3]  # the deviation's rate dw_b
         H = np.zeros((3, n_err))
-        H[:, 9:12] = np.eye(3)
-        H[:, 12:15] = np.eye(3)
-        return y - (xd[10:13] + w + b[0:3]), H, sig
-    # a reading through the sensor's own h(x): forward differences in the 12 state errors
-    h = ch.sensor._truth
+        H[:, E_OMEGA] = np.eye(3)
+        H[:, E_GYRO_BIAS] = np.eye(3)
+        return y - (xd[OMEGA] + w + b[B_GYRO]), H, sig
+    # a reading through the sensor's expected value h(x): forward differences in the 12
+    # state errors
+    h = ch.sensor.expected
     y0 = np.asarray(h(proc.compose(xd, 0.0, dev=dev), np.zeros(3)), dtype=float)
     ok = np.isfinite(y0) & np.isfinite(y)
     if not ok.any():
         return None, None, None
     H = np.zeros((ch.size, n_err))
     steps = np.r_[[1e-6] * 3, [1e-5] * 3, [1e-6] * 3, [1e-4] * 3]
-    for j in range(12):
+    for j in range(N_ERROR):
         d = np.zeros(n_err)
         d[j] = steps[j]
         xj, _ = _inject(xd, b, d)
@@ -556,7 +584,7 @@ def _innovation(proc: HoverProcess, ch: Channel, xd, b, dev, y):
             diff = wrap_angle(diff)
         H[:, j] = diff / steps[j]
     if ch.bias_at >= 0:  # the sensor's own bias, estimated
-        k = ch.bias_at - 12
+        k = ch.bias_at - N_ERROR
         y0 = y0 + b[k:k + ch.size]
         H[:, ch.bias_at:ch.bias_at + ch.size] = np.eye(ch.size)
     r = y - y0

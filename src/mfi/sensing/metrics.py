@@ -22,18 +22,20 @@ body length (about 1 cm for the MFI) per second.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from mfi.body import euler_from_quat
 from mfi.controllers import DEFAULT_CONTROLLER, DEFAULT_CONTROLLER_NO_POSITION
-from mfi.recovery import HOLD_WINGBEATS, RECOVERY_ATTITUDE_DEG
-from mfi.sensing.ideal import IdealStateSensor, NoisyStateSensor
-from mfi.sensing.sensors import MotionCapture
+from mfi.recovery import HOLD_WINGBEATS, RECOVERY_ATTITUDE_DEG, held_from
+from mfi.rotations import euler_from_quat
+from mfi.slots import OMEGA, POS, POS0, QUAT, VEL
 
 __all__ = ["RECOVERY_SPEED_MMPS", "estimation_error", "absolute_position",
            "recovery_criterion", "default_controller", "velocity_recovery_table", "CRITERIA"]
 
 RECOVERY_SPEED_MMPS = 10.0
+_XY = slice(POS0, POS0 + 2)  # the horizontal position in the state
 
 #: The recovery criteria by name: position and attitude (``mfi.experiments.hover``), or
 #: attitude and velocity with the drift reported (this module).
@@ -41,12 +43,12 @@ CRITERIA = ("position-attitude", "attitude-velocity")
 
 
 def absolute_position(sensors) -> bool:
-    """Whether a sensor list measures the absolute position (motion capture, a state sensor);
-    ``None`` (no measurement path, the true state) does."""
+    """Whether a sensor list measures the absolute position: a sensor declares ``"position"``
+    in its ``measures`` (motion capture, a state sensor); ``None`` (no measurement path, the
+    true state) does."""
     if sensors is None:
         return True
-    return any(isinstance(s, MotionCapture | IdealStateSensor | NoisyStateSensor)
-               for s in sensors)
+    return any("position" in s.measures for s in sensors)
 
 
 def recovery_criterion(sensors) -> str:
@@ -78,13 +80,13 @@ def estimation_error(states: np.ndarray, estimates: np.ndarray) -> dict:
     """
     X = np.asarray(states, dtype=float)[:len(estimates)]
     E = np.asarray(estimates, dtype=float)
-    qa = X[:, 6:10] / np.linalg.norm(X[:, 6:10], axis=1, keepdims=True)
-    qb = E[:, 6:10] / np.linalg.norm(E[:, 6:10], axis=1, keepdims=True)
+    qa = X[:, QUAT] / np.linalg.norm(X[:, QUAT], axis=1, keepdims=True)
+    qb = E[:, QUAT] / np.linalg.norm(E[:, QUAT], axis=1, keepdims=True)
     c = np.clip(np.abs(np.sum(qa * qb, axis=1)), 0.0, 1.0)
-    err = {"position_mm": 1e3 * np.linalg.norm(E[:, 0:3] - X[:, 0:3], axis=1),
-           "velocity_mps": np.linalg.norm(E[:, 3:6] - X[:, 3:6], axis=1),
+    err = {"position_mm": 1e3 * np.linalg.norm(E[:, POS] - X[:, POS], axis=1),
+           "velocity_mps": np.linalg.norm(E[:, VEL] - X[:, VEL], axis=1),
            "attitude_deg": np.degrees(2.0 * np.arccos(c)),
-           "rate_radps": np.linalg.norm(E[:, 10:13] - X[:, 10:13], axis=1)}
+           "rate_radps": np.linalg.norm(E[:, OMEGA] - X[:, OMEGA], axis=1)}
     if len(E) == 0:
         return {k: {"rms": None, "worst": None} for k in err}
     return {k: {"rms": float(np.sqrt(np.mean(v ** 2))), "worst": float(v.max())}
@@ -109,30 +111,25 @@ def velocity_recovery_table(states: np.ndarray, t_s: np.ndarray,
     """
     X, T = np.asarray(states, dtype=float), np.asarray(t_s, dtype=float)
     dt = np.diff(T, axis=1)  # (B, K); zero on padded rows
-    dp = np.diff(X[..., 0:3], axis=1)
+    dp = np.diff(X[..., POS], axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         v = np.where(dt[..., None] > 0, dp / dt[..., None], np.nan)
     speed = 1e3 * np.linalg.norm(v, axis=-1)
-    att = np.degrees(np.abs(euler_from_quat(X[..., 6:10])).max(axis=-1))
+    att = np.degrees(np.abs(euler_from_quat(X[..., QUAT])).max(axis=-1))
     ok = (speed <= RECOVERY_SPEED_MMPS) & (att[:, :-1] <= RECOVERY_ATTITUDE_DEG) & (
         att[:, 1:] <= RECOVERY_ATTITUDE_DEG)
     K = ok.shape[1]
-    bad_after = np.flip(np.cumsum(np.flip(~ok, axis=1), axis=1), axis=1)
-    good_tail = bad_after == 0
-    k = np.where(good_tail.any(axis=1), np.argmax(good_tail, axis=1), -1)
-    k = np.where((k >= 0) & (K - k >= HOLD_WINGBEATS), k, -1)
-    if completed is not None:
-        k = np.where(np.asarray(completed), k, -1)
+    k = held_from(ok, completed, per_boundary=False)
     tail = slice(max(0, K - HOLD_WINGBEATS), None)
     span = T[:, -1] - T[:, tail.start]
     with np.errstate(divide="ignore", invalid="ignore"):
         drift = np.where(span > 0, 1e3 * np.linalg.norm(
-            X[:, -1, 0:2] - X[:, tail.start, 0:2], axis=-1) / span, np.nan)
+            X[:, -1, _XY] - X[:, tail.start, _XY], axis=-1) / span, np.nan)
     return {"recovered_at": k,
             "final_speed_mmps": speed[:, -1] if K else np.full(len(X), np.nan),
             "drift_mmps": drift,
-            "final_horizontal_mm": 1e3 * np.linalg.norm(X[:, -1, 0:2], axis=-1),
-            "final_altitude_mm": 1e3 * X[:, -1, 2]}
+            "final_horizontal_mm": 1e3 * np.linalg.norm(X[:, -1, _XY], axis=-1),
+            "final_altitude_mm": 1e3 * X[:, -1, POS0 + 2]}
 
 
 def _finite(v) -> float | None:
@@ -150,8 +147,6 @@ def hover_sensing_report(rec, sensing, metrics):
     for one without; ``report`` the suite, estimator, criterion, estimation error and, without
     absolute position, the drift figures (:func:`velocity_recovery_table`).
     """
-    from dataclasses import replace
-
     report = {**sensing.to_json(), "recovery_criterion": recovery_criterion(sensing.sensors)}
     if rec.estimates is not None:
         report["estimation_error"] = estimation_error(rec.states, rec.estimates)

@@ -14,9 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mfi.body import rotation_matrix
 from mfi.errors import MfiInputError
+from mfi.rotations import rotation_matrix
 from mfi.sensing.channel import ChainSensor, check_scalar
+from mfi.sensing.quantities import EXPECTED
+from mfi.slots import OMEGA, POS0, QUAT, VEL
 
 __all__ = ["Ocelli", "OpticFlow", "TimeOfFlight", "ground_range"]
 
@@ -27,10 +29,10 @@ def ground_range(x: np.ndarray, ground_z_m: float, max_tilt_rad: float,
     NaN when the ground is not in view: body at or below it, ``tilt >= max_tilt_rad`` (the ray
     then misses the sensor's view or runs parallel to the ground) or farther than
     ``max_range_m``.  ``d = (z - ground_z_m) / R_33``."""
-    q = np.asarray(x, dtype=float)[6:10]
+    q = np.asarray(x, dtype=float)[QUAT]
     q = q / np.linalg.norm(q)
     r33 = 1.0 - 2.0 * (q[1] ** 2 + q[2] ** 2)
-    h = float(x[2]) - ground_z_m
+    h = float(x[POS0 + 2]) - ground_z_m
     if h <= 0.0 or r33 <= math.cos(max_tilt_rad):
         return math.nan
     d = h / r33
@@ -60,6 +62,7 @@ class Ocelli(ChainSensor):
     gain: float = 1.0
     name: str = "ocelli"
     size = 2
+    measures = frozenset({"tilt"})
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -70,8 +73,14 @@ class Ocelli(ChainSensor):
         object.__setattr__(self, "light_w", tuple(float(v) for v in l_w / np.linalg.norm(l_w)))
         object.__setattr__(self, "gain", check_scalar(self.gain, "Ocelli.gain", strict=True))
 
-    def _truth(self, x, a_b):
-        R = rotation_matrix(np.asarray(x, dtype=float)[6:10])
+    @property
+    def layout(self) -> str:
+        """``"tilt"`` with the light straight up (the reading is then the world's up in B,
+        :data:`mfi.sensing.quantities.LAYOUTS`), else ``"expected"``."""
+        return "tilt" if np.allclose(self.light_w, (0, 0, 1)) else EXPECTED
+
+    def expected(self, x, a_b):
+        R = rotation_matrix(np.asarray(x, dtype=float)[QUAT])
         l_b = R.T @ np.asarray(self.light_w)
         return self.gain * np.array([l_b[1], -l_b[0]])
 
@@ -124,14 +133,16 @@ class OpticFlow(_GroundSensor):
 
     name: str = "flow"
     size = 2
+    measures = frozenset({"velocity"})
+    layout = "ventral_flow"
 
-    def _truth(self, x, a_b):
+    def expected(self, x, a_b):
         x = np.asarray(x, dtype=float)
         d = self._range(x)
         if math.isnan(d):
             return np.full(2, math.nan)
-        v_b = rotation_matrix(x[6:10]).T @ x[3:6]
-        w = x[10:13]
+        v_b = rotation_matrix(x[QUAT]).T @ x[VEL]
+        w = x[OMEGA]
         return np.array([v_b[0] / d - w[1], v_b[1] / d + w[0]])
 
 
@@ -143,6 +154,8 @@ class TimeOfFlight(_GroundSensor):
 
     name: str = "tof"
     size = 1
+    measures = frozenset({"altitude"})
+    layout = "ground_range"
 
-    def _truth(self, x, a_b):
+    def expected(self, x, a_b):
         return np.array([self._range(x)])

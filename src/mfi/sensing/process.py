@@ -37,26 +37,26 @@ from functools import lru_cache
 import numpy as np
 
 from mfi.averaging import mean_wrench
-from mfi.body import rotation_matrix
-from mfi.sensing.channel import quat_from_rotvec, quat_multiply
+from mfi.rotations import (  # quat_log and skew re-exported
+    quat_from_rotvec,
+    quat_log,
+    quat_multiply,
+    rotation_matrix,
+    skew,
+)
+from mfi.sim import simulate
+from mfi.sim.trim import find_trim
+from mfi.slots import N_STATE, OMEGA, POS, QUAT, VEL, VEL0
 
 __all__ = ["HoverProcess", "hover_process", "wingbeat_deviation", "quat_log", "skew",
-           "wrap_angle"]
+           "wrap_angle", "E_POS", "E_VEL", "E_ROT", "E_OMEGA", "N_ERROR", "FORCE", "TORQUE"]
 
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrix ``[v]x`` (3, 3) of ``v`` (3,)."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def quat_log(q: np.ndarray) -> np.ndarray:
-    """Rotation vector (3,) [rad] of unit quaternion ``q`` (4,), the shorter way round."""
-    q = np.asarray(q, dtype=float)
-    w, v = (q[0], q[1:]) if q[0] >= 0 else (-q[0], -q[1:])
-    n = float(np.linalg.norm(v))
-    if n < 1e-12:
-        return 2.0 * v
-    return (2.0 * math.atan2(n, w) / n) * v
+# the error state of the estimators and the rows of a deviation table (12,):
+# [dp (W; in a table B), dv (W; B), dth_b (rotation vector in B), dw_b]
+E_POS, E_VEL, E_ROT, E_OMEGA = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)
+N_ERROR = 12
+# a wrench (6,): the force [N] then the torque [N m], in B
+FORCE, TORQUE = slice(0, 3), slice(3, 6)
 
 
 def wrap_angle(a):
@@ -108,38 +108,38 @@ class HoverProcess:
         w = f - i
         if table is not None:
             d = table[i] + w * (table[i + 1] - table[i])
-            return d[0:3], d[3:6], d[6:9], d[9:12]
+            return d[E_POS], d[E_VEL], d[E_ROT], d[E_OMEGA]
         d = np.concatenate([a[i] + w * (a[i + 1] - a[i]) for a in (self.dp_b, self.dv_b,
                                                                     self.dth_b, self.dw_b)])
         if u is not None:
             G = self.G[i] + w * (self.G[i + 1] - self.G[i])
             d = d + G @ (np.asarray(u, dtype=float) - self.trim_params)
-        return d[0:3], d[3:6], d[6:9], d[9:12]
+        return d[E_POS], d[E_VEL], d[E_ROT], d[E_OMEGA]
 
     def compose(self, xbar: np.ndarray, phi: float, u: np.ndarray | None = None,
                 dev: tuple | None = None) -> np.ndarray:
         """The full state (13,) of smooth state ``xbar`` (13,) at phase ``phi`` under ``u``
         (or with the deviation ``dev`` given, as :meth:`deviation` returns it)."""
         dp, dv, dth, dw = self.deviation(phi, u) if dev is None else dev
-        R = rotation_matrix(xbar[6:10])
-        x = np.empty(13)
-        x[0:3] = xbar[0:3] + R @ dp
-        x[3:6] = xbar[3:6] + R @ dv
-        x[6:10] = quat_multiply(xbar[6:10], quat_from_rotvec(dth))
-        x[10:13] = xbar[10:13] + dw
+        R = rotation_matrix(xbar[QUAT])
+        x = np.empty(N_STATE)
+        x[POS] = xbar[POS] + R @ dp
+        x[VEL] = xbar[VEL] + R @ dv
+        x[QUAT] = quat_multiply(xbar[QUAT], quat_from_rotvec(dth))
+        x[OMEGA] = xbar[OMEGA] + dw
         return x
 
     def smooth(self, x: np.ndarray, phi: float, u: np.ndarray | None = None,
                dev: tuple | None = None) -> np.ndarray:
         """Inverse of :meth:`compose`: the smooth state (13,) of full state ``x`` at ``phi``."""
         dp, dv, dth, dw = self.deviation(phi, u) if dev is None else dev
-        xbar = np.empty(13)
-        q = quat_multiply(x[6:10], quat_from_rotvec(-dth))
-        xbar[6:10] = q / np.linalg.norm(q)
-        R = rotation_matrix(xbar[6:10])
-        xbar[0:3] = x[0:3] - R @ dp
-        xbar[3:6] = x[3:6] - R @ dv
-        xbar[10:13] = x[10:13] - dw
+        xbar = np.empty(N_STATE)
+        q = quat_multiply(x[QUAT], quat_from_rotvec(-dth))
+        xbar[QUAT] = q / np.linalg.norm(q)
+        R = rotation_matrix(xbar[QUAT])
+        xbar[POS] = x[POS] - R @ dp
+        xbar[VEL] = x[VEL] - R @ dv
+        xbar[OMEGA] = x[OMEGA] - dw
         return xbar
 
     def wrench(self, u: np.ndarray | None, v_b: np.ndarray, w_b: np.ndarray) -> np.ndarray:
@@ -151,15 +151,15 @@ class HoverProcess:
 
     def derivative(self, xbar: np.ndarray, u: np.ndarray | None) -> np.ndarray:
         """``d x_bar / dt`` (13,) of the averaged model."""
-        q, v, w = xbar[6:10], xbar[3:6], xbar[10:13]
+        q, v, w = xbar[QUAT], xbar[VEL], xbar[OMEGA]
         R = rotation_matrix(q)
         wr = self.wrench(u, R.T @ v, w)
-        d = np.empty(13)
-        d[0:3] = v
-        d[3:6] = R @ wr[0:3] / self.mass_kg
-        d[5] -= self.g
-        d[6:10] = 0.5 * quat_multiply(q, np.r_[0.0, w])
-        d[10:13] = (wr[3:6] - np.cross(w, self.inertia * w)) / self.inertia
+        d = np.empty(N_STATE)
+        d[POS] = v
+        d[VEL] = R @ wr[FORCE] / self.mass_kg
+        d[VEL0 + 2] -= self.g
+        d[QUAT] = 0.5 * quat_multiply(q, np.r_[0.0, w])
+        d[OMEGA] = (wr[TORQUE] - np.cross(w, self.inertia * w)) / self.inertia
         return d
 
     def step(self, xbar: np.ndarray, u: np.ndarray | None, dt: float) -> np.ndarray:
@@ -171,7 +171,7 @@ class HoverProcess:
         k3 = self.derivative(xbar + 0.5 * dt * k2, u)
         k4 = self.derivative(xbar + dt * k3, u)
         x = xbar + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        x[6:10] /= np.linalg.norm(x[6:10])
+        x[QUAT] /= np.linalg.norm(x[QUAT])
         return x
 
     def error_jacobian(self, xbar: np.ndarray, u: np.ndarray | None) -> np.ndarray:
@@ -179,41 +179,40 @@ class HoverProcess:
 
         ``q = q_bar (x) exp(dth_b / 2)``, the other errors additive (``dp, dv`` in W).
         """
-        q, v, w = xbar[6:10], xbar[3:6], xbar[10:13]
+        q, v, w = xbar[QUAT], xbar[VEL], xbar[OMEGA]
         R = rotation_matrix(q)
         v_b = R.T @ v
         wr = self.wrench(u, v_b, w)
         dvb_dv, dvb_dth = R.T, skew(v_b)  # v_b = R^T v: d(v_b) = R^T dv + [v_b]x dth
         m, Iv = self.mass_kg, self.inertia
-        F = np.zeros((12, 12))
-        F[0:3, 3:6] = np.eye(3)
-        Jf_v, Jf_w, Jt_v, Jt_w = self.J_v[0:3], self.J_w[0:3], self.J_v[3:6], self.J_w[3:6]
-        F[3:6, 3:6] = R @ Jf_v @ dvb_dv / m
-        F[3:6, 6:9] = R @ (Jf_v @ dvb_dth - skew(wr[0:3])) / m
-        F[3:6, 9:12] = R @ Jf_w / m
-        F[6:9, 6:9] = -skew(w)
-        F[6:9, 9:12] = np.eye(3)
+        F = np.zeros((N_ERROR, N_ERROR))
+        F[E_POS, E_VEL] = np.eye(3)
+        Jf_v, Jf_w = self.J_v[FORCE], self.J_w[FORCE]
+        Jt_v, Jt_w = self.J_v[TORQUE], self.J_w[TORQUE]
+        F[E_VEL, E_VEL] = R @ Jf_v @ dvb_dv / m
+        F[E_VEL, E_ROT] = R @ (Jf_v @ dvb_dth - skew(wr[FORCE])) / m
+        F[E_VEL, E_OMEGA] = R @ Jf_w / m
+        F[E_ROT, E_ROT] = -skew(w)
+        F[E_ROT, E_OMEGA] = np.eye(3)
         gyro = skew(w) @ np.diag(Iv) - skew(Iv * w)  # d(w x I w)/dw
-        F[9:12, 3:6] = (Jt_v @ dvb_dv) / Iv[:, None]
-        F[9:12, 6:9] = (Jt_v @ dvb_dth) / Iv[:, None]
-        F[9:12, 9:12] = (Jt_w - gyro) / Iv[:, None]
+        F[E_OMEGA, E_VEL] = (Jt_v @ dvb_dv) / Iv[:, None]
+        F[E_OMEGA, E_ROT] = (Jt_v @ dvb_dth) / Iv[:, None]
+        F[E_OMEGA, E_OMEGA] = (Jt_w - gyro) / Iv[:, None]
         return F
 
 
 @lru_cache(maxsize=8)
 def _cached(model, trim_state: tuple, trim_params: tuple) -> HoverProcess:
-    from mfi.sim import simulate
-
     xs, us = np.array(trim_state), np.array(trim_params)
     rec = simulate(model, xs, us[None, :], record_within=True)
     X = rec.states_fine[0]  # (n + 1, 13), phases 0 ... 1
     n = X.shape[0] - 1
     mean = X[:n].mean(axis=0)  # periodic: the rectangle rule on [0, 1)
-    q = X[:n, 6:10].mean(axis=0)
-    mean[6:10] = q / np.linalg.norm(q)
-    Rm = rotation_matrix(mean[6:10])
-    qinv = mean[6:10] * np.r_[1.0, -1.0, -1.0, -1.0]
-    dth = np.array([quat_log(quat_multiply(qinv, X[i, 6:10])) for i in range(n + 1)])
+    q = X[:n, QUAT].mean(axis=0)
+    mean[QUAT] = q / np.linalg.norm(q)
+    Rm = rotation_matrix(mean[QUAT])
+    qinv = mean[QUAT] * np.r_[1.0, -1.0, -1.0, -1.0]
+    dth = np.array([quat_log(quat_multiply(qinv, X[i, QUAT])) for i in range(n + 1)])
     body = model.preset.body
     m, inertia, g = float(body.mass), np.asarray(body.inertia, dtype=float), float(model.g)
     w_eq = np.r_[m * g * Rm.T @ np.r_[0.0, 0.0, 1.0], np.zeros(3)]
@@ -229,9 +228,10 @@ def _cached(model, trim_state: tuple, trim_params: tuple) -> HoverProcess:
                            for j in range(3)])
     proc = HoverProcess(mass_kg=m, inertia=inertia, g=g, trim_params=us, mean_state=mean,
                         w_eq=w_eq, J_u=J_u, J_v=J_v, J_w=J_w, phase=np.linspace(0.0, 1.0, n + 1),
-                        dp_b=(X[:, 0:3] - mean[0:3]) @ Rm, dv_b=(X[:, 3:6] - mean[3:6]) @ Rm,
-                        dth_b=dth, dw_b=X[:, 10:13] - mean[10:13], G=np.zeros((n + 1, 12, 4)))
-    G = np.empty((n + 1, 12, 4))
+                        dp_b=(X[:, POS] - mean[POS]) @ Rm, dv_b=(X[:, VEL] - mean[VEL]) @ Rm,
+                        dth_b=dth, dw_b=X[:, OMEGA] - mean[OMEGA],
+                        G=np.zeros((n + 1, N_ERROR, 4)))
+    G = np.empty((n + 1, N_ERROR, 4))
     for j in range(4):
         G[:, :, j] = (_deviations(model, proc, xs, us + np.eye(4)[j] * du[j])
                       - _deviations(model, proc, xs, us - np.eye(4)[j] * du[j])) / (2 * du[j])
@@ -244,8 +244,6 @@ def _deviations(model, proc: HoverProcess, xs: np.ndarray, u: np.ndarray,
     under ``u``: the simulated state against the averaged model's, both from the same start
     (the averaged model in ``smooth_steps`` RK4 steps, interpolated linearly in between; one
     step per RK4 step of the simulation if None)."""
-    from mfi.sim import simulate
-
     rec = simulate(model, xs, u[None, :], record_within=True)
     if rec.wingbeats < 1:  # the wingbeat left the envelope: no deviation to learn from it
         return np.tile(np.concatenate(proc.deviation(0.0)), (len(proc.phase), 1))
@@ -255,17 +253,17 @@ def _deviations(model, proc: HoverProcess, xs: np.ndarray, u: np.ndarray,
     xb = [proc.smooth(xs, 0.0)]
     for _ in range(k):
         xb.append(proc.step(xb[-1], u, 1.0 / (k * u[3])))
-    out = np.empty((n + 1, 12))
+    out = np.empty((n + 1, N_ERROR))
     for i in range(n + 1):
         f = i * k / n
         j = min(int(f), k - 1)
         w = f - j
         xbar = xb[j] + w * (xb[j + 1] - xb[j])
-        xbar[6:10] /= np.linalg.norm(xbar[6:10])
-        R = rotation_matrix(xbar[6:10])
-        qinv = xbar[6:10] * np.r_[1.0, -1.0, -1.0, -1.0]
-        out[i] = np.r_[R.T @ (X[i, 0:3] - xbar[0:3]), R.T @ (X[i, 3:6] - xbar[3:6]),
-                       quat_log(quat_multiply(qinv, X[i, 6:10])), X[i, 10:13] - xbar[10:13]]
+        xbar[QUAT] /= np.linalg.norm(xbar[QUAT])
+        R = rotation_matrix(xbar[QUAT])
+        qinv = xbar[QUAT] * np.r_[1.0, -1.0, -1.0, -1.0]
+        out[i] = np.r_[R.T @ (X[i, POS] - xbar[POS]), R.T @ (X[i, VEL] - xbar[VEL]),
+                       quat_log(quat_multiply(qinv, X[i, QUAT])), X[i, OMEGA] - xbar[OMEGA]]
     return out
 
 
@@ -288,8 +286,6 @@ def hover_process(model, controller=None) -> HoverProcess:
     xs = getattr(controller, "trim_state", None)
     us = getattr(controller, "trim_params", None)
     if xs is None or us is None:
-        from mfi.sim.trim import find_trim
-
         trim = find_trim(model)
         xs, us = trim.state, trim.params
     return _cached(model, tuple(np.asarray(xs, dtype=float)), tuple(np.asarray(us, dtype=float)))

@@ -23,6 +23,18 @@ sensor's position in the list, so adding a sensor does not change the others' no
 ``u_prev`` is the parameter set (4,) flown in the wingbeat that just ended, or None at the
 start.  The record keeps every sample (:attr:`mfi.sim.FlightRecord.measurements`) and the
 estimates next to the true states.
+
+A sensor also says what it measures, so that no module needs its type: ``measures`` (names of
+:data:`QUANTITIES`), ``layout`` (how its sample reads, a name of :data:`LAYOUTS`), its expected
+value ``expected(x, a_b)`` (the reading without noise, bias, delay or low-pass) and the white
+noise of one sample ``white_sigma(dt)``.  The estimators build on these alone: the EKF uses any
+sensor, those of a layout it has no direct form for through ``expected`` and its Jacobian by
+forward differences; the complementary filter refuses, in one line, a sensor of a layout it
+cannot read.  Optional attributes the estimators read where a sensor has them: ``latency_s``
+(0), ``bandwidth_hz`` (a first-order low-pass they undo; inf: none), ``bias`` and
+``bias_walk_density`` (the EKF estimates the bias of a sensor that has one), ``angular`` (the
+reading is an angle: residuals are wrapped), ``exact`` (True: the sample is the true state
+itself, so a suite of that sensor alone flies without a measurement path).
 """
 
 from __future__ import annotations
@@ -31,20 +43,38 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from mfi.sensing.quantities import EXPECTED, LAYOUTS, QUANTITIES
+
 # the type of the samples a flight records, defined with the records (below the sensors)
 from mfi.sim.record import Samples
 
-__all__ = ["Sensor", "Estimator", "Samples"]
+__all__ = ["Sensor", "Estimator", "Samples", "QUANTITIES", "LAYOUTS", "EXPECTED"]
 
 
 @runtime_checkable
 class Sensor(Protocol):
-    """A sensor: ``name`` (key of its samples), ``size`` (length of one sample) and
-    ``rate_hz`` (samples per second on its own clock, 0: one per wingbeat boundary)."""
+    """A sensor: ``name`` (key of its samples), ``size`` (length of one sample),
+    ``rate_hz`` (samples per second on its own clock, 0: one per wingbeat boundary),
+    ``measures`` (a frozen set of names of :data:`QUANTITIES`) and ``layout`` (a name of
+    :data:`LAYOUTS`: how its sample reads; ``"expected"``: through :meth:`expected` only)."""
 
     name: str
     size: int
     rate_hz: float
+    measures: frozenset
+    layout: str
+
+    def expected(self, x: np.ndarray, a_b: np.ndarray) -> np.ndarray:
+        """The ideal reading (size,) of the true state ``x`` (13,) and the body-frame specific
+        force ``a_b`` (3,) [m/s^2]: no noise, bias, scale error, delay or low-pass; NaN where
+        the sensor has no reading."""
+        ...
+
+    def white_sigma(self, dt: float) -> np.ndarray:
+        """Standard deviations of one sample's white noise at the sample interval ``dt`` [s],
+        in the reading's units (for the layouts ``state`` and ``pose`` in the error
+        coordinates, :data:`LAYOUTS`)."""
+        ...
 
     def init(self, rng: np.random.Generator) -> Any:
         """The sensor's memory at the start of a flight (bias, delay line, ...)."""

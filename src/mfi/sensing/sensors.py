@@ -16,19 +16,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mfi.body import STATE_SIZE, euler_from_quat
 from mfi.errors import MfiInputError
+from mfi.rotations import (  # the three quaternion helpers re-exported
+    euler_from_quat,
+    quat_from_rotvec,
+    quat_multiply,
+    rotation_angle,
+)
 from mfi.sensing.channel import (
     NOMINAL_RATE_HZ,
     ChainSensor,
     check_scalar,
     delay_at,
     delay_push,
-    quat_from_rotvec,
-    quat_multiply,
-    rotation_angle,
 )
 from mfi.sensing.protocol import Samples
+from mfi.sensing.quantities import POSE_POS, POSE_QUAT
+from mfi.slots import N_STATE, OMEGA, POS, QUAT, VEL
 
 __all__ = ["RateGyro", "Haltere", "Accelerometer", "MotionCapture", "Compass",
            "MocapGyroEstimator", "quat_multiply", "quat_from_rotvec", "rotation_angle",
@@ -42,9 +46,11 @@ class RateGyro(ChainSensor):
 
     name: str = "gyro"
     size = 3
+    measures = frozenset({"rates"})
+    layout = "body_rate"
 
-    def _truth(self, x, a_b):
-        return np.asarray(x, dtype=float)[10:13]
+    def expected(self, x, a_b):
+        return np.asarray(x, dtype=float)[OMEGA]
 
 
 @dataclass(frozen=True)
@@ -53,9 +59,10 @@ class Haltere(RateGyro):
     demodulated rate is available once per beat, phase-locked to the wingbeat, and low-passed.
 
     Defaults: one sample at each wingbeat boundary (``rate_hz = 0``: the haltere's clock is the
-    wingbeat); ``bandwidth_hz`` half the reference preset's hover frequency, 129.67 Hz / 2
-    (``docs/model.md``; assumed: the Nyquist limit of a sensor that yields one rate reading per
-    beat); no noise or bias (assumed; see the ``onboard`` suite for stated values).
+    wingbeat); ``bandwidth_hz`` half the reference preset's hover frequency
+    (:data:`~mfi.sensing.channel.NOMINAL_RATE_HZ` / 2 = 64.8 Hz; assumed: the Nyquist limit of
+    a sensor that yields one rate reading per beat); no noise or bias (assumed; see the
+    ``onboard`` suite for stated values).
     """
 
     rate_hz: float = 0.0
@@ -73,8 +80,9 @@ class Accelerometer(ChainSensor):
 
     name: str = "accel"
     size = 3
+    measures = frozenset({"specific_force"})
 
-    def _truth(self, x, a_b):
+    def expected(self, x, a_b):
         return np.asarray(a_b, dtype=float)
 
 
@@ -87,9 +95,11 @@ class Compass(ChainSensor):
     name: str = "compass"
     size = 1
     angular = True
+    measures = frozenset({"heading"})
+    layout = "heading"
 
-    def _truth(self, x, a_b):
-        return np.array([float(euler_from_quat(np.asarray(x, dtype=float)[6:10])[2])])
+    def expected(self, x, a_b):
+        return np.array([float(euler_from_quat(np.asarray(x, dtype=float)[QUAT])[2])])
 
     def _post(self, y):
         return math.pi - (math.pi - y) % (2.0 * math.pi)  # wrap into (-pi, pi]
@@ -117,6 +127,8 @@ class MotionCapture:
     nominal_rate_hz: float = NOMINAL_RATE_HZ
     name: str = "mocap"
     size = 7
+    measures = frozenset({"position", "attitude"})
+    layout = "pose"
 
     def __post_init__(self) -> None:
         for f in ("position_sigma_m", "attitude_sigma_rad", "rate_hz", "latency_s"):
@@ -126,6 +138,15 @@ class MotionCapture:
 
     interval = ChainSensor.interval
 
+    def expected(self, x, a_b=None):
+        """``(p, q / |q|)`` (7,) of the state ``x``."""
+        x = np.asarray(x, dtype=float)
+        return np.r_[x[POS], x[QUAT] / np.linalg.norm(x[QUAT])]
+
+    def white_sigma(self, dt: float) -> np.ndarray:
+        """(6,): ``position_sigma_m`` per axis, ``attitude_sigma_rad`` per rotation axis."""
+        return np.r_[[self.position_sigma_m] * 3, [self.attitude_sigma_rad] * 3]
+
     def init(self, rng: np.random.Generator) -> tuple:
         return (None, ())
 
@@ -134,11 +155,11 @@ class MotionCapture:
         dt = self.interval(t_s, t_prev)
         line = delay_push(line, t_s, x, np.zeros(3), self.latency_s, dt)
         xd, _ = delay_at(line, float(t_s) - self.latency_s, dt)
-        y = np.r_[xd[0:3], xd[6:10] / np.linalg.norm(xd[6:10])]
-        y[0:3] += self.position_sigma_m * rng.standard_normal(3)
+        y = np.r_[xd[POS], xd[QUAT] / np.linalg.norm(xd[QUAT])]
+        y[POSE_POS] += self.position_sigma_m * rng.standard_normal(3)
         dq = quat_from_rotvec(self.attitude_sigma_rad * rng.standard_normal(3))
-        q = quat_multiply(y[3:7], dq)
-        y[3:7] = q / np.linalg.norm(q)
+        q = quat_multiply(y[POSE_QUAT], dq)
+        y[POSE_QUAT] = q / np.linalg.norm(q)
         return y, (float(t_s), line)
 
 
@@ -161,7 +182,7 @@ class MocapGyroEstimator:
     frame), so it lags the true
     velocity by about half the window and averages the position noise over it (its standard
     deviation is ``sqrt(2) sigma_p / window``).  The default window is one wingbeat at the
-    reference hover frequency (129.67 Hz, ``docs/model.md``): a frame-to-frame difference
+    reference hover frequency (``NOMINAL_RATE_HZ``, 129.67 Hz): a frame-to-frame difference
     would also see the velocity's swing within the wingbeat.  With one frame per wingbeat
     boundary it is the difference of successive frames.  A wingbeat without a new frame or gyro
     sample keeps the previous values.  No other filtering: noise passes straight through.
@@ -192,18 +213,18 @@ class MocapGyroEstimator:
         if e is None and (len(mt) == 0 or len(gy) == 0):
             raise MfiInputError(f"estimator {self.name!r} needs a motion-capture frame and a "
                                 "gyro sample at the start of the flight")
-        frames, x = ((), np.zeros(STATE_SIZE)) if e is None else (e[0], e[1].copy())
+        frames, x = ((), np.zeros(N_STATE)) if e is None else (e[0], e[1].copy())
         if len(gy):
-            x[10:13] = gy[-1]
+            x[OMEGA] = gy[-1]
         if len(mt) == 0:
             return x, (frames, x.copy())
-        frames = frames + tuple((float(t), my[k, 0:3].copy()) for k, t in enumerate(mt))
+        frames = frames + tuple((float(t), my[k, POSE_POS].copy()) for k, t in enumerate(mt))
         t_last, w = frames[-1][0], self.velocity_window_s
         while len(frames) >= 3 and t_last - frames[1][0] >= 1.5 * w:
             frames = frames[1:]  # keep what spans one and a half windows
-        x[0:3] = my[-1, 0:3]
-        x[6:10] = my[-1, 3:7] / np.linalg.norm(my[-1, 3:7])
+        x[POS] = my[-1, POSE_POS]
+        x[QUAT] = my[-1, POSE_QUAT] / np.linalg.norm(my[-1, POSE_QUAT])
         if len(frames) >= 2:  # the older frame whose age is nearest the window
             t0, p0 = min(frames[:-1], key=lambda f: abs(t_last - f[0] - w))
-            x[3:6] = (frames[-1][1] - p0) / (t_last - t0)
+            x[VEL] = (frames[-1][1] - p0) / (t_last - t0)
         return x, (frames, x.copy())

@@ -18,7 +18,14 @@ suite instead, its ``[[sensor]]`` tables then changing the parameters of the sen
 (``name = ...``) or adding new ones.  An example is ``src/mfi/sensing/suite_files/example.toml``.
 
 Estimators are looked up by name in :data:`mfi.sensing.estimators.ESTIMATORS`; each entry is a
-``factory(model, sensors, controller) -> Estimator``.
+``factory(model, sensors, controller) -> Estimator`` with what it needs of a suite.  The sensor
+types of a suite file are :data:`mfi.sensing.sensor_types.SENSOR_TYPES` (also
+``mfi.sensing.suites.SENSOR_TYPES``), where a new sensor is registered with one line.
+
+:data:`SUITES` and the estimators are registries (:class:`mfi.registry.Registry`) from which the
+help of ``--sensors`` and ``--estimator`` is made, and this module loads no sensor model until
+a suite is built or read (each import of one is marked ``lazy: start-up time``), so the command
+line answers bad input and ``--help`` without numba.
 """
 
 from __future__ import annotations
@@ -33,30 +40,26 @@ import numpy as np
 
 from mfi.errors import MfiInputError
 from mfi.limits import check_sensor_rate
+from mfi.registry import Registry
 from mfi.sensing.estimators import ESTIMATORS, build_estimator
-from mfi.sensing.ideal import IdealStateSensor, NoisyStateSensor
-from mfi.sensing.onboard import Ocelli, OpticFlow, TimeOfFlight
-from mfi.sensing.sensors import (
-    Accelerometer,
-    Compass,
-    Haltere,
-    MotionCapture,
-    RateGyro,
-)
 
-__all__ = ["Suite", "SUITES", "SENSOR_TYPES", "get_suite", "load_suite", "Sensing",
-           "sensing_setup", "EXAMPLE"]
-
-#: ``type`` of a ``[[sensor]]`` table -> sensor class.
-SENSOR_TYPES: dict[str, type] = {
-    "gyro": RateGyro, "haltere": Haltere, "accelerometer": Accelerometer, "compass": Compass,
-    "mocap": MotionCapture, "ocelli": Ocelli, "optic_flow": OpticFlow, "tof": TimeOfFlight,
-    "state": IdealStateSensor, "noisy_state": NoisyStateSensor}
+__all__ = ["Suite", "SUITES", "get_suite", "load_suite", "Sensing", "sensing_setup", "EXAMPLE"]
 
 #: The example suite file shipped with the package.
 EXAMPLE = Path(__file__).with_name("suite_files") / "example.toml"
 
-WINGBEAT_HZ = 129.67  # the reference preset's hover frequency (docs/model.md)
+
+def _sensor_types():
+    """:data:`mfi.sensing.sensor_types.SENSOR_TYPES`, loaded when a suite file is read."""
+    from mfi.sensing.sensor_types import SENSOR_TYPES  # lazy: start-up time
+
+    return SENSOR_TYPES
+
+
+def __getattr__(name: str):
+    if name == "SENSOR_TYPES":  # the public name of earlier versions, loaded on first use
+        return _sensor_types()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
@@ -73,8 +76,9 @@ class Suite:
 
     @property
     def ideal(self) -> bool:
-        """The exact state and nothing else: flown without a measurement path."""
-        return (len(self.sensors) == 1 and isinstance(self.sensors[0], IdealStateSensor))
+        """The exact state and nothing else (one sensor that declares ``exact``): flown
+        without a measurement path."""
+        return len(self.sensors) == 1 and bool(getattr(self.sensors[0], "exact", False))
 
     def default_estimator(self) -> str:
         """The first of the suite's estimator names the registry has."""
@@ -107,7 +111,15 @@ class Suite:
         return replace(self, sensors=out, name=f"{self.name}+latency{latency_s:g}s")
 
 
+def _ideal() -> Suite:
+    from mfi.sensing.ideal import IdealStateSensor  # lazy: start-up time
+
+    return Suite("ideal", (IdealStateSensor(),), "full-state")
+
+
 def _mocap() -> Suite:
+    from mfi.sensing.sensors import MotionCapture, RateGyro  # lazy: start-up time
+
     return Suite("mocap", (
         MotionCapture(position_sigma_m=1e-4, attitude_sigma_rad=5e-3, rate_hz=500.0,
                       latency_s=2e-3),
@@ -116,18 +128,24 @@ def _mocap() -> Suite:
 
 
 def _onboard() -> Suite:
+    from mfi.sensing.channel import NOMINAL_RATE_HZ  # lazy: start-up time
+    from mfi.sensing.onboard import Ocelli, OpticFlow, TimeOfFlight  # lazy: start-up time
+    from mfi.sensing.sensors import Compass, Haltere  # lazy: start-up time
+
     return Suite("onboard", (
-        Haltere(bandwidth_hz=WINGBEAT_HZ / 2, noise_density=1e-3, bias_walk_density=1e-4),
+        Haltere(bandwidth_hz=NOMINAL_RATE_HZ / 2, noise_density=1e-3, bias_walk_density=1e-4),
         Ocelli(rate_hz=500.0, noise_sigma=0.01, bias=(0.01, -0.01)),
         Compass(rate_hz=100.0, noise_sigma=0.02, bias=0.01),
         OpticFlow(rate_hz=100.0, latency_s=1e-2, noise_sigma=0.05),
         TimeOfFlight(rate_hz=50.0, noise_sigma=2e-3)), "ekf")
 
 
-#: The named suites.
-SUITES: dict[str, Callable[[], Suite]] = {
-    "ideal": lambda: Suite("ideal", (IdealStateSensor(),), "full-state"),
-    "mocap": _mocap, "onboard": _onboard}
+#: The named suites: name -> a function that builds the :class:`Suite`.
+SUITES: Registry[Callable[[], Suite]] = Registry("sensor suite", option="--sensors")
+SUITES.add("ideal", _ideal, "the true state (no measurement path)")
+SUITES.add("mocap", _mocap, "motion capture and a rate gyro")
+SUITES.add("onboard", _onboard, "halteres, ocelli, compass, optic flow and a time-of-flight "
+                                "altitude sensor (no absolute position)")
 
 
 def get_suite(name_or_path: str | Path) -> Suite:
@@ -144,13 +162,14 @@ def get_suite(name_or_path: str | Path) -> Suite:
 def _sensor(table: dict, where: str, base=None):
     kind = table.get("type")
     params = {k: v for k, v in table.items() if k != "type"}
+    types = _sensor_types()
     if base is not None and kind is None:
         cls = type(base)
-    elif kind in SENSOR_TYPES:
-        cls = SENSOR_TYPES[kind]
+    elif kind in types:
+        cls = types[kind]
     else:
         raise MfiInputError(f"{where}: unknown sensor type {kind!r}; use one of "
-                            f"{list(SENSOR_TYPES)}")
+                            f"{list(types)}")
     allowed = [f.name for f in fields(cls) if f.name != "size"]
     bad = [k for k in params if k not in allowed]
     if bad:
@@ -194,7 +213,7 @@ def load_suite(path: str | Path) -> Suite:
         names = [s.name for s in sensors]
         if base is not None and t.get("name") in names:
             j = names.index(t["name"])
-            if "type" in t and SENSOR_TYPES.get(t["type"]) is not type(sensors[j]):
+            if "type" in t and _sensor_types().get(t["type"]) is not type(sensors[j]):
                 raise MfiInputError(f"{where}: sensor {t['name']!r} of the base suite is a "
                                     f"{type(sensors[j]).__name__}, not a {t['type']!r}")
             sensors[j] = _sensor({k: v for k, v in t.items() if k != "type"}, where,

@@ -29,6 +29,7 @@ from mfi.model import I_MASS, N_PACKED, Model
 from mfi.sim.kernel import batch_part, batch_start, fly_part, fly_start, wingbeat_kernel
 from mfi.sim.record import BatchRecord, FlightRecord, Samples
 from mfi.sim.status import FlightStatus, envelope_code, params_valid
+from mfi.slots import N_STATE, POS
 
 __all__ = ["wingbeat", "simulate", "simulate_batch", "PART_WINGBEATS", "PART_FLIGHT_WINGBEATS"]
 
@@ -52,8 +53,9 @@ def wingbeat(model: Model, x: np.ndarray, params) -> tuple[np.ndarray, np.ndarra
     x_out, w = np.empty(STATE_SIZE), np.empty(6)
     wingbeat_kernel(np.asarray(x, dtype=float), u, model.packed, model.span,
                     model.numerics.steps_per_wingbeat, 0.0, 0.0, 1.0, STILL_AIR.v_w,
-                    np.zeros((0, IMPULSE_COLUMNS)), 0, x_out, w, np.empty((0, 13)),
-                    np.empty((0, 6)), np.empty((2, 3, 6)), np.empty((4, 13)), np.empty(13))
+                    np.zeros((0, IMPULSE_COLUMNS)), 0, x_out, w, np.empty((0, N_STATE)),
+                    np.empty((0, 6)), np.empty((2, 3, 6)), np.empty((4, N_STATE)),
+                    np.empty(N_STATE))
     return x_out, w
 
 
@@ -217,7 +219,7 @@ def _fly_python(model, P, x0, controller, N, wind, imp, record_within, sensors, 
     """The flight loop with the controller (and sensors, estimator) called from Python."""
     n = model.numerics.steps_per_wingbeat
     X, U, W, T, Xf, Wf = _buffers(N, n, record_within)
-    work = np.empty((2, 3, 6)), np.empty((4, 13)), np.empty(13)
+    work = np.empty((2, 3, 6)), np.empty((4, N_STATE)), np.empty(N_STATE)
     table = STILL_AIR if _position_dependent(wind) else _wind_table(wind, controller, model, N)
     sense = _Sensing(sensors, estimator, seed, N, n, float(P[I_MASS])) if sensors else None
     X[0], T[0] = x0, 0.0
@@ -242,7 +244,7 @@ def _fly_python(model, P, x0, controller, N, wind, imp, record_within, sensors, 
             break
         if _position_dependent(wind):
             h2 = 0.5 / (n * U[j, 3])
-            table = sample_wind(wind, 1.0 / U[j, 3], h2, T[j], X[j, 0:3])
+            table = sample_wind(wind, 1.0 / U[j, 3], h2, T[j], X[j, POS])
         # with sensors the within-wingbeat record is always taken (into the sensing's own
         # buffers unless asked for): sensors sample inside the wingbeat and read the
         # specific force at the boundary; recording does not change the integration

@@ -21,13 +21,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
 
 from mfi.aero.kernels import state_wrench
 from mfi.body import body_derivative
 from mfi.control.laws import law_update
-from mfi.model import I_IXX, I_IYY, I_IZZ, I_MASS
+from mfi.jit import njit, prange
 from mfi.sim.status import FlightStatus, envelope_code, params_valid
+from mfi.slots import I_IXX, I_IYY, I_IZZ, I_MASS, N_STATE, OMEGA0, QUAT, QUAT0, VEL0
 
 __all__ = ["wind_at", "wingbeat_kernel", "fly_kernel", "fly_start", "fly_part", "batch_kernel",
            "batch_start", "batch_part"]
@@ -62,10 +62,10 @@ def _apply_impulses(x, t_b, h, imp, i_imp, P):
     while i_imp < imp.shape[0] and imp[i_imp, 0] <= t_b + 1e-9 * h:
         m = P[I_MASS]
         for i in range(3):
-            x[3 + i] += imp[i_imp, 1 + i] / m
-        x[10] += imp[i_imp, 4] / P[I_IXX]
-        x[11] += imp[i_imp, 5] / P[I_IYY]
-        x[12] += imp[i_imp, 6] / P[I_IZZ]
+            x[VEL0 + i] += imp[i_imp, 1 + i] / m
+        x[OMEGA0] += imp[i_imp, 4] / P[I_IXX]
+        x[OMEGA0 + 1] += imp[i_imp, 5] / P[I_IYY]
+        x[OMEGA0 + 2] += imp[i_imp, 6] / P[I_IZZ]
         i_imp += 1
     return i_imp
 
@@ -93,7 +93,7 @@ def wingbeat_kernel(x0, u, P, span, n, t_start, wt0, wdt, wind, imp, i_imp, x_ou
     T = 1.0 / u[3]
     h = T / n
     record = rec_x.shape[0] > 0
-    for i in range(13):
+    for i in range(N_STATE):
         x_out[i] = x0[i]
     a0 = a1 = a2 = a3 = a4 = a5 = 0.0
     for step in range(n):
@@ -102,12 +102,12 @@ def wingbeat_kernel(x0, u, P, span, n, t_start, wt0, wdt, wind, imp, i_imp, x_ou
         for stage in range(4):
             if stage == 0:
                 ts = t
-                for i in range(13):
+                for i in range(N_STATE):
                     xt[i] = x_out[i]
             else:
                 ts = t + (0.5 * h if stage < 3 else h)
                 c = 0.5 * h if stage < 3 else h
-                for i in range(13):
+                for i in range(N_STATE):
                     xt[i] = x_out[i] + c * k[stage - 1, i]
             v0, v1, v2 = wind_at(t_start + ts, wt0, wdt, wind)
             w0, w1, w2, w3, w4, w5 = state_wrench(ts, xt, u, P, span, scratch, v0, v1, v2)
@@ -120,20 +120,21 @@ def wingbeat_kernel(x0, u, P, span, n, t_start, wt0, wdt, wind, imp, i_imp, x_ou
             a4 += wt * w4
             a5 += wt * w5
             if record and stage == 0:
-                for i in range(13):
+                for i in range(N_STATE):
                     rec_x[step, i] = xt[i]
                 rec_w[step, 0], rec_w[step, 1], rec_w[step, 2] = w0, w1, w2
                 rec_w[step, 3], rec_w[step, 4], rec_w[step, 5] = w3, w4, w5
-        for i in range(13):
+        for i in range(N_STATE):
             x_out[i] += h / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
-        qn = math.sqrt(x_out[6] ** 2 + x_out[7] ** 2 + x_out[8] ** 2 + x_out[9] ** 2)
-        for i in range(6, 10):
+        qn = math.sqrt(x_out[QUAT0] ** 2 + x_out[QUAT0 + 1] ** 2 + x_out[QUAT0 + 2] ** 2
+                       + x_out[QUAT0 + 3] ** 2)
+        for i in range(QUAT.start, QUAT.stop):
             x_out[i] /= qn
     s = 1.0 / (6.0 * n)
     w_mean[0], w_mean[1], w_mean[2] = a0 * s, a1 * s, a2 * s
     w_mean[3], w_mean[4], w_mean[5] = a3 * s, a4 * s, a5 * s
     if record:
-        for i in range(13):
+        for i in range(N_STATE):
             rec_x[n, i] = x_out[i]
         v0, v1, v2 = wind_at(t_start + T, wt0, wdt, wind)
         w = state_wrench(T, x_out, u, P, span, scratch, v0, v1, v2)
@@ -165,7 +166,7 @@ def fly_kernel(x0, P, span, n, kind, cdata, c0, wt0, wdt, wind, imp, X, U, W, T,
 @njit(cache=True)
 def fly_start(x0, X, T):
     """The flight's first boundary: ``X[0] = x0``, ``T[0] = 0``; returns its envelope code."""
-    for i in range(13):
+    for i in range(N_STATE):
         X[0, i] = x0[i]
     T[0] = 0.0
     return envelope_code(X[0])
@@ -189,8 +190,8 @@ def fly_part(P, span, n, kind, cdata, c, wt0, wdt, wind, imp, i_imp, j0, j1, X, 
         them ended the flight) and the next ``i_imp``.
     """
     scratch = np.empty((2, 3, 6))
-    k = np.empty((4, 13))
-    xt = np.empty(13)
+    k = np.empty((4, N_STATE))
+    xt = np.empty(N_STATE)
     c_next = np.empty(c.shape[0])
     for j in range(j0, j1):
         law_update(kind, X[j], c, cdata, U[j], c_next)
@@ -219,7 +220,7 @@ def batch_kernel(X0, P, span, n, kind, cdata, c0, wt0, wdt, wind, wind_index, im
     """
     N = U.shape[1]
     for b in prange(X0.shape[0]):
-        Xf = np.empty((N, 0, 13))
+        Xf = np.empty((N, 0, N_STATE))
         Wf = np.empty((N, 0, 6))
         iw = wind_index[b]
         d, s = fly_kernel(X0[b], P[b], span, n, kind, cdata[b], c0[b], wt0[iw], wdt[iw],
@@ -250,7 +251,7 @@ def batch_part(P, span, n, kind, cdata, c, wt0, wdt, wind, wind_index, imp, i_im
     for b in prange(P.shape[0]):
         if status[b] != 0 or done[b] != j0:
             continue
-        Xf = np.empty((N, 0, 13))
+        Xf = np.empty((N, 0, N_STATE))
         Wf = np.empty((N, 0, 6))
         iw = wind_index[b]
         d, s, i = fly_part(P[b], span, n, kind, cdata[b], c[b], wt0[iw], wdt[iw], wind[iw],

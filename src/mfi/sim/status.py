@@ -6,7 +6,9 @@ import math
 from enum import IntEnum
 
 import numpy as np
-from numba import njit
+
+from mfi.jit import njit
+from mfi.slots import N_STATE, POS0, VEL0
 
 __all__ = ["FlightStatus", "MAX_DISTANCE_M", "MAX_SPEED_MPS", "envelope_code", "envelope_status",
            "params_valid"]
@@ -49,12 +51,12 @@ _TEXT = {FlightStatus.OK: "ok",
 @njit(cache=True)
 def envelope_code(x):
     """Kernel status code of a state (13,): OK, NONFINITE, TOO_FAR or TOO_FAST."""
-    for i in range(13):
+    for i in range(N_STATE):
         if not math.isfinite(x[i]):
             return 1
-    if x[0] ** 2 + x[1] ** 2 + x[2] ** 2 > MAX_DISTANCE_M ** 2:
+    if x[POS0] ** 2 + x[POS0 + 1] ** 2 + x[POS0 + 2] ** 2 > MAX_DISTANCE_M ** 2:
         return 2
-    if x[3] ** 2 + x[4] ** 2 + x[5] ** 2 > MAX_SPEED_MPS ** 2:
+    if x[VEL0] ** 2 + x[VEL0 + 1] ** 2 + x[VEL0 + 2] ** 2 > MAX_SPEED_MPS ** 2:
         return 3
     return 0
 

@@ -14,12 +14,13 @@ import numpy as np
 from scipy.optimize import root
 
 from mfi.averaging import lift_fit
-from mfi.body import quat_from_euler
 from mfi.control.errors import ERROR_SIZE, state_error, state_from_error
 from mfi.control.linearization import Linearization, Trim
 from mfi.errors import MfiInputError
 from mfi.model import Model
+from mfi.rotations import quat_from_euler
 from mfi.sim.flight import wingbeat
+from mfi.slots import N_STATE, OMEGA, POS, QUAT, VEL
 
 __all__ = ["Trim", "find_trim", "Linearization", "linearize"]
 
@@ -29,17 +30,17 @@ _X_SCALE = np.array([0.01, 0.01, 0.01, 0.01, 0.01, 1.0, 1.0, 1.0, 0.01, 0.01, 0.
 
 def _unpack(z):
     z = z * _X_SCALE
-    x = np.zeros(13)
-    x[3:6] = z[0:3]
-    x[6:10] = quat_from_euler(z[3], z[4], 0.0)
-    x[10:13] = z[5:8]
+    x = np.zeros(N_STATE)
+    x[VEL] = z[0:3]
+    x[QUAT] = quat_from_euler(z[3], z[4], 0.0)
+    x[OMEGA] = z[5:8]
     return x, z[8:12]
 
 
 def _residual(model: Model, x: np.ndarray, u: np.ndarray) -> np.ndarray:
     x1, _ = wingbeat(model, x, u)
     e = _err(x1, x)
-    e[0:3] = x1[0:3] - x[0:3]  # the orbit must come back to its position, not to the origin
+    e[0:3] = x1[POS] - x[POS]  # the orbit must come back to its position, not to the origin
     return e
 
 
