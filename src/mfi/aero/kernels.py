@@ -14,8 +14,15 @@ import math
 
 import numpy as np
 
+from mfi.dispatch import compiled_dispatch
 from mfi.jit import njit
-from mfi.kinematics import has_deviation, wing_kinematics, wing_kinematics_deviation
+from mfi.kinematics import (
+    FAMILIES,
+    family_code,
+    has_deviation,
+    wing_kinematics,
+    wing_kinematics_deviation,
+)
 from mfi.rotations import cross, rotate_inv
 from mfi.slots import (
     I_AM,
@@ -122,7 +129,7 @@ def wing_wrench(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out):
         Overwritten.
     """
     if has_deviation(P):
-        _wing_wrench_general(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out)
+        _wing_wrench_general(family_code(P), t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out)
         return
     rho = P[I_RHO]
     on_tr, on_rot, on_am = P[I_TRANS], P[I_ROT], P[I_AM]
@@ -218,8 +225,25 @@ def wing_frame(phi, dphi, ddphi, th, dth, ddth, vt, dvt, ddvt, s):
     return es, des, ddes, le, dle, ddle, n, dn
 
 
-@njit(cache=True)
-def _wing_wrench_general(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out):
+def _general_path(angles):
+    """:func:`wing_wrench` for a family with stroke-plane deviation, whose nine angles are the
+    compiled ``angles(t, u, P, wing)`` (:attr:`mfi.kinematics.Family.wing_with_deviation`).
+
+    One such function per deviating family (:data:`_wing_wrench_general` dispatches on the
+    family code once per call), so that the angles are a direct call inside the wing loop: a
+    dispatch there costs about 3 % of a ``fourier`` flight.  Compiled with the kernel that calls
+    it, like the links of :func:`mfi.dispatch.compiled_dispatch`.
+    """
+
+    @njit
+    def general(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out):
+        _general_wrench(angles, t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out)
+
+    return general
+
+
+@njit(inline="always")
+def _general_wrench(angles, t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out):
     """:func:`wing_wrench` for kinematics with stroke-plane deviation (``fourier``).
 
     Element velocity ``r d e_span/dt``; pitch-up rate ``omega_p = (d e_LE/dt) . n_F``; added
@@ -232,7 +256,7 @@ def _wing_wrench_general(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out):
     c_rot = math.pi * (0.75 - P[I_X0])
     for wing in range(2):
         s = -1.0 if wing == 0 else 1.0
-        a = wing_kinematics_deviation(t, u, P, wing)
+        a = angles(t, u, P, wing)
         es, des, ddes, le, dle, ddle, n, dn = wing_frame(a[0], a[1], a[2], a[3], a[4], a[5],
                                                          a[6], a[7], a[8], s)
         dle_n = _dot(dle, n)
@@ -254,6 +278,15 @@ def _wing_wrench_general(t, vb0, vb1, vb2, wb0, wb1, wb2, u, P, span, out):
             tr, ro, am = _accumulate(tr, ro, am, x_0, x_1, x_2, ftr, k, n,
                                      -rho * 0.25 * math.pi * c * c * vdn * dr * on_am)
         _store(out, wing, tr, ro, am)
+
+
+_deviating = [e for e in FAMILIES.entries() if e.value.has_deviation]
+#: ``_wing_wrench_general(code, t, vb0, ..., out)``: the general path of the family ``code``
+#: (another code takes the angles of :func:`mfi.kinematics.wing_kinematics_deviation`)
+_wing_wrench_general = compiled_dispatch(
+    [_general_path(e.value.wing_with_deviation) for e in _deviating],
+    _general_path(wing_kinematics_deviation), name="general_wrench", arity=11,
+    codes=[e.code for e in _deviating])
 
 
 @njit(cache=True, inline="always")

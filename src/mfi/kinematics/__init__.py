@@ -52,7 +52,7 @@ from mfi.kinematics.stroke import STROKE
 from mfi.slots import I_KIN
 
 __all__ = ["FAMILIES", "Family", "FourierKinematics", "family", "family_id",
-           "family_of_params", "has_deviation", "rotation_amplitudes", "wing_angles",
+           "family_code", "family_of_params", "has_deviation", "rotation_amplitudes", "wing_angles",
            "wing_kinematics", "wing_kinematics_deviation", "angles"]
 
 # the registry, in code order: a new family is one more line at the end
@@ -126,6 +126,13 @@ def wing_kinematics_deviation(t, u, P, wing):
     (right) or 1 (left) at time ``t``: :func:`wing_kinematics` with the stroke-plane deviation
     ``theta`` (0 for a family without one)."""
     return _wing9(int(P[I_KIN]), t, u, P, wing)
+
+
+@njit(cache=True, inline="always")
+def family_code(P):
+    """The family code of the packed model ``P`` (its position in :data:`FAMILIES`), for a
+    dispatch on it outside this package (the aerodynamics' general path)."""
+    return int(P[I_KIN])
 
 
 @njit(cache=True, inline="always")
