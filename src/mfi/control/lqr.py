@@ -32,7 +32,7 @@ from mfi.jit import njit
 from mfi.kinematics import family
 from mfi.slots import N_STATE
 
-__all__ = ["LQRWeights", "LQRController", "design_lqr", "lqr_law", "saturate", "LAW",
+__all__ = ["LQRWeights", "LQRController", "design_lqr", "lqr_problem", "lqr_law", "saturate", "LAW",
            "LAYOUT"]
 
 N_INT = 4  # integrators: position (3, heading frame) and yaw
@@ -187,19 +187,24 @@ def lqr_law(x, c, data, u, c_next):
         c_next[3] += e[8]
 
 
-def design_lqr(lin: Linearization, f0_hz: float, rho: float,
-               weights: LQRWeights | None = None,
-               kinematics: str = "antisymmetric") -> LQRController:
-    """Discrete LQR with integral action for the linearised wingbeat map of any family.
+def lqr_problem(lin: Linearization, weights: LQRWeights, kinematics: str):
+    """The LQR's design problem: the wingbeat map with its integrators, and the weights.
 
-    The steering parameters are limited by the family ``kinematics``, the frequency to
-    ``f0 (1 +- rho)`` about the hover frequency ``f0`` of the lift fit (docs/spec.md section 4),
-    the same limits as the paper's controller.  With ``weights.position_feedback`` False the
-    gain has zero columns for the horizontal position and its two integrators, whose four
-    closed-loop eigenvalues stay at 1 (the position is free: velocity hold).
+    Returns
+    -------
+    Aa : array, shape (16, 16)
+        ``[[A, 0], [C, I]]``: the linearised map (:class:`Linearization`, error coordinates)
+        with the four integrators (horizontal position and altitude in the heading frame, yaw).
+    Ba : array, shape (16, 4)
+    Q : array, shape (k, k); R : array, shape (4, 4)
+        Bryson weights ``1 / max^2`` of the designed states ``keep`` and of the parameters
+        (a fraction of each steering parameter's half range, of ``f``).
+    keep : array of int, shape (k,)
+        The states in the design: all 16, or without the horizontal position and its two
+        integrators when ``weights.position_feedback`` is False (velocity hold).
     """
     fam = family(kinematics)
-    w = weights or LQRWeights()
+    w = weights
     A, B = lin.A, lin.B
     n, m = ERROR_SIZE, 4
     C = np.zeros((N_INT, n))
@@ -217,8 +222,26 @@ def design_lqr(lin: Linearization, f0_hz: float, rho: float,
     # would make the Riccati equation's stabilising solution fail to exist
     keep = (np.arange(n + N_INT) if w.position_feedback
             else np.setdiff1d(np.arange(n + N_INT), [0, 1, n, n + 1]))
-    Ar, Br = Aa[np.ix_(keep, keep)], Ba[keep]
     Q, R = np.diag(1.0 / q[keep] ** 2), np.diag(1.0 / r ** 2)
+    return Aa, Ba, Q, R, keep
+
+
+def design_lqr(lin: Linearization, f0_hz: float, rho: float,
+               weights: LQRWeights | None = None,
+               kinematics: str = "antisymmetric") -> LQRController:
+    """Discrete LQR with integral action for the linearised wingbeat map of any family.
+
+    The steering parameters are limited by the family ``kinematics``, the frequency to
+    ``f0 (1 +- rho)`` about the hover frequency ``f0`` of the lift fit (docs/spec.md section 4),
+    the same limits as the paper's controller.  With ``weights.position_feedback`` False the
+    gain has zero columns for the horizontal position and its two integrators, whose four
+    closed-loop eigenvalues stay at 1 (the position is free: velocity hold).
+    """
+    fam = family(kinematics)
+    w = weights or LQRWeights()
+    n, m = ERROR_SIZE, 4
+    Aa, Ba, Q, R, keep = lqr_problem(lin, w, kinematics)
+    Ar, Br = Aa[np.ix_(keep, keep)], Ba[keep]
     P = scipy.linalg.solve_discrete_are(Ar, Br, Q, R)
     K = np.zeros((m, n + N_INT))
     K[:, keep] = np.linalg.solve(R + Br.T @ P @ Br, Br.T @ P @ Ar)
