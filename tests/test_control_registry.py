@@ -12,7 +12,7 @@ import pytest
 
 from mfi.cli.common import ControllerOpt
 from mfi.control import large_basin, lqr, paper, paper_stroke, paper_tuned, schedule
-from mfi.control.laws import COMPILED_LAWS, LAWS
+from mfi.control.laws import COMPILED_LAWS
 from mfi.control.protocol import CompiledLaw, Law, Layout, compiled_methods
 from mfi.control.schedule import Schedule, schedule_law
 from mfi.controllers import (
@@ -25,6 +25,7 @@ from mfi.controllers import (
 )
 from mfi.errors import MfiInputError
 from mfi.experiments import basin, results
+from mfi.model import default_model
 from mfi.registry import Registry
 from mfi.slots import N_STATE
 
@@ -33,8 +34,8 @@ def test_every_law_module_declares_its_law_once_and_the_codes_are_todays():
     modules = (schedule, lqr, paper, paper_stroke, large_basin, paper_tuned)
     assert [COMPILED_LAWS[m.LAW.name] for m in modules] == [m.LAW for m in modules]
     # the codes the kernels saw before the registry (0-5), in the order of registration
-    assert LAWS == {0: "schedule", 1: "lqr", 2: "paper", 3: "paper-stroke", 4: "large-basin",
-                    5: "paper-tuned"}
+    assert {e.code: e.name for e in COMPILED_LAWS.entries()} == {
+        0: "schedule", 1: "lqr", 2: "paper", 3: "paper-stroke", 4: "large-basin", 5: "paper-tuned"}
     assert [m.LAW.code for m in modules] == [0, 1, 2, 3, 4, 5]
 
 
@@ -45,7 +46,7 @@ _DISPATCH_CHECK = """
 import sys
 import numpy as np
 from numba import njit
-from mfi.control.laws import COMPILED_LAWS, LAWS, law_update
+from mfi.control.laws import COMPILED_LAWS, law_update
 from mfi.control.protocol import Law, Layout
 from mfi.control.schedule import Schedule
 from mfi.dispatch import compiled_dispatch
@@ -79,7 +80,7 @@ for e in COMPILED_LAWS.entries():
 new = Law("hold", hold_law, "hold four parameters", HOLD)
 laws.add(new.name, new, new.summary)
 assert laws.code("hold") == len(COMPILED_LAWS) == 6
-assert [laws.code(n) for n in COMPILED_LAWS.names()] == list(LAWS)
+assert [laws.code(n) for n in COMPILED_LAWS.names()] == [e.code for e in COMPILED_LAWS.entries()]
 dispatch = compiled_dispatch([law.function for law in laws.values()], nan_law, name="test_law",
                              arity=5)
 held = HOLD.pack(U=[0.1, 0.2, 0.3, 128.0])
@@ -194,3 +195,16 @@ def test_the_controller_registry_loads_no_kernels():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=60, check=True)
     assert out.stdout.split() == ["False", "False"], out.stdout + out.stderr
+
+
+@pytest.mark.parametrize(("name", "own"), [("paper", "paper"), ("paper-monotone", "paper"),
+                                           ("paper-stroke", "stroke"),
+                                           ("paper-tuned", "paper-liftmax"),
+                                           ("large-basin", "stroke")])
+def test_a_controller_of_one_family_refuses_another_in_one_line(name, own):
+    other = "fourier"
+    with pytest.raises(MfiInputError) as e:
+        build_controller(name, default_model(), kinematics=other)
+    msg = str(e.value)
+    assert "\n" not in msg and f"{name!r} flies the {own} kinematics only" in msg
+    assert f"not {other!r}" in msg

@@ -7,19 +7,15 @@ import pytest
 
 from mfi.aero.reference import wingbeat_reference
 from mfi.body import hover_state
-from mfi.control.laws import LAWS
 from mfi.control.protocol import compiled_law
 from mfi.control.schedule import Schedule
 from mfi.controllers import CONTROLLERS, build_controller
 from mfi.disturbances import Impulse, SteadyWind
-from mfi.disturbances.impacts import pack_impulses
 from mfi.disturbances.wind import WindBase
 from mfi.errors import MfiInputError
 from mfi.model import AeroTerms, Numerics
 from mfi.sensing import FullStateEstimator, IdealStateSensor, NoisyStateSensor
 from mfi.sim import FlightStatus, simulate, simulate_batch
-from mfi.sim.flight import _batch_impulses, _batch_wind, _buffers, _wind_table
-from mfi.sim.kernel import batch_kernel, fly_kernel
 
 X0 = hover_state((0.015, 0.04, -0.02), np.radians((30.0, -45.0, 60.0)))
 
@@ -65,12 +61,6 @@ def test_compiled_paper_law_equals_the_numpy_law(built, rng):
                             rng.uniform(-0.5, 0.5, 3), rng.uniform(-20, 20, 3))
             u, _ = ctl.update(x, ctl.init())
             np.testing.assert_allclose(u, ctl.update_reference(x), rtol=1e-12, atol=1e-12)
-
-
-def test_compiled_law_codes_are_unique_and_named():
-    assert sorted(LAWS) == list(range(len(LAWS)))
-    assert set(LAWS.values()) == {"schedule", "lqr", "paper", "paper-stroke", "paper-tuned",
-                                  "large-basin"}
 
 
 def test_an_open_loop_schedule_is_a_controller(model, rng):
@@ -253,15 +243,6 @@ def test_a_compiled_flight_in_parts_equals_the_flight_in_one_call(built, name):
           "record_within": True}
     one = simulate(m, X0, part_wingbeats=30, **kw)
     assert one.status is FlightStatus.OK and one.wingbeats == 30
-    # the compiled flight kernel called once, as simulate did before it flew in parts
-    table = _wind_table(kw["wind"], ctl, m, 30)
-    n = m.numerics.steps_per_wingbeat
-    X, U, W, T, Xf, Wf = _buffers(30, n, True)
-    done, code = fly_kernel(X0, m.packed, m.span, n, law.kind, law.data, law.c0, table.t0_s,
-                            table.dt_s, table.v_w, pack_impulses(imps), X, U, W, T, Xf, Wf)
-    assert (done, code) == (30, 0)
-    np.testing.assert_array_equal(X, one.states)
-    np.testing.assert_array_equal(Xf, one.states_fine)
     for part in (1, 4, 7, 1024):
         _same_flight(simulate(m, X0, part_wingbeats=part, **kw), one)
     # what is carried must matter: the wind and the impulses change the flight
@@ -275,10 +256,9 @@ def test_a_compiled_flight_in_parts_equals_the_flight_in_one_call(built, name):
         _same_flight(simulate(m, X0, part_wingbeats=part, **ends), short)
 
 
-def test_a_batch_in_parts_equals_the_batch_in_one_call(built):
+def test_a_batch_in_any_parts_is_the_same_batch(built):
     ctl, m = built["large-basin"]
     m = _fast(m)
-    law = compiled_law(ctl)
     f = 1.0 / 130.0  # about one wingbeat [s]
     X0s = np.stack([X0, X0, hover_state((0.0, 0.01, 0.0), (0.1, 0.2, -0.3)),
                     hover_state((2.0, 0.0, 0.0))])  # the last starts outside the envelope
@@ -290,22 +270,7 @@ def test_a_batch_in_parts_equals_the_batch_in_one_call(built):
         rec = simulate_batch(m, X0s, controller=ctl, n_wingbeats=N, wind=winds,
                              impulses=imps, part_wingbeats=part)
         if ref is None:
-            ref = rec
-            # the batch kernel called once, as simulate_batch did before it flew in parts
-            B = len(X0s)
-            tables, index = _batch_wind(winds, [ctl] * B, m, N)
-            X, U = np.zeros((B, N + 1, 13)), np.zeros((B, N, 4))
-            W, T = np.zeros((B, N, 6)), np.zeros((B, N + 1))
-            done, code = np.zeros(B, np.int64), np.zeros(B, np.int64)
-            batch_kernel(X0s, np.tile(m.packed, (B, 1)), m.span, m.numerics.steps_per_wingbeat,
-                         law.kind, np.stack([law.data] * B), np.stack([law.c0] * B), *tables,
-                         index, _batch_impulses(imps), X, U, W, T, done, code)
-            np.testing.assert_array_equal(done, rec.wingbeats)
-            np.testing.assert_array_equal(code, [int(s) for s in rec.status])
-            for b in range(B):
-                k = done[b]
-                np.testing.assert_array_equal(X[b, :k + 1], rec.states[b, :k + 1])
-                np.testing.assert_array_equal(U[b, :k], rec.params[b, :k])
+            ref = rec  # one wingbeat per part, against which the other divisions are compared
         for field in ("t_s", "states", "params", "mean_wrench_b", "wingbeats"):
             np.testing.assert_array_equal(getattr(rec, field), getattr(ref, field))
         assert rec.status == ref.status

@@ -28,5 +28,3 @@ def test_the_docs_list_exactly_the_registered_parts(doc, registry, header, code)
     table = registry.table(name_header=header, with_code=code)
     text = (DOCS / doc).read_text(encoding="utf-8")
     assert table in text, f"docs/{doc} should hold the table\n{table}"
-    # every registered name is a row, so a table that passed is complete
-    assert len(table.splitlines()) == len(registry) + 2

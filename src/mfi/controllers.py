@@ -68,6 +68,15 @@ def build_controller(name: str, model: Model, rho: float | None = None, progress
     return build(model, rho, kinematics, progress)
 
 
+def _own_family(controller: str, own: str, kinematics: str | None) -> str:
+    """The family of a controller designed for one family only (``own``): a one-line error for
+    another ``--kinematics``."""
+    if kinematics not in (None, own):
+        raise MfiInputError(f"controller {controller!r} flies the {own} kinematics only, not "
+                            f"{kinematics!r}; use --controller lqr for {kinematics!r}")
+    return own
+
+
 def _lqr(model: Model, rho: float, kinematics: str | None, progress=None,
          position_feedback: bool = True):
     """Full-state LQR with integral action on the linearised wingbeat map
@@ -105,10 +114,7 @@ def _paper(model: Model, rho: float, kinematics: str | None, progress=None,
     from mfi.control.paper import PaperController  # lazy: start-up time
 
     name = "paper" if roll_inverse == "cubic" else "paper-monotone"
-    if kinematics not in (None, "paper"):
-        raise MfiInputError(f"controller {name!r} is designed for the paper kinematics only; "
-                            f"use --controller lqr for {kinematics!r}")
-    m = replace(model, kinematics="paper")
+    m = replace(model, kinematics=_own_family(name, "paper", kinematics))
     ident = identified_model(m, progress=progress)
     ctl = PaperController.build(ident, m.g, m.preset.body.inertia, rho,
                                 roll_inverse=roll_inverse)
@@ -124,10 +130,7 @@ def _paper_stroke(model: Model, rho: float, kinematics: str | None, progress=Non
     from mfi.control.paper_stroke import PaperStrokeController  # lazy: start-up time
     from mfi.sim.trim import find_trim  # lazy: start-up time
 
-    if kinematics not in (None, "stroke"):
-        raise MfiInputError(f"controller 'paper-stroke' flies the stroke kinematics only, not "
-                            f"{kinematics!r}")
-    m = replace(model, kinematics="stroke")
+    m = replace(model, kinematics=_own_family("paper-stroke", "stroke", kinematics))
     auth = authority(m)
     trim = find_trim(m)
     lo, hi = m.family.limits(auth.f0_hz, rho)
@@ -151,10 +154,8 @@ def _paper_tuned(model: Model, rho: float, kinematics: str | None, progress=None
     )
     from mfi.sim.trim import find_trim  # lazy: start-up time
 
-    if kinematics not in (None, "paper-liftmax"):
-        raise MfiInputError(f"controller 'paper-tuned' flies the paper-liftmax kinematics only, "
-                            f"not {kinematics!r}")
-    m = resolve_lift_maximum(replace(model, kinematics="paper-liftmax"))
+    k = _own_family("paper-tuned", "paper-liftmax", kinematics)
+    m = resolve_lift_maximum(replace(model, kinematics=k))
     ident = identified_model(m, progress=progress)
     lo, hi = m.family.limits(ident.f0_hz, rho)
     ctl = PaperTunedController.build(
@@ -171,10 +172,8 @@ def _large_basin(model: Model, rho: float, kinematics: str | None, progress=None
     from mfi.authority import authority  # lazy: start-up time
     from mfi.control.large_basin import LargeBasinController  # lazy: start-up time
 
-    if kinematics not in (None, "stroke"):
-        raise MfiInputError(f"controller 'large-basin' flies the stroke kinematics only, not "
-                            f"{kinematics!r}")
-    lqr, m, f0 = build_controller("lqr", model, rho, kinematics="stroke")
+    k = _own_family("large-basin", "stroke", kinematics)
+    lqr, m, f0 = build_controller("lqr", model, rho, kinematics=k)
     auth = authority(m)
     ctl = LargeBasinController(lqr=lqr, J_inv=np.linalg.inv(auth.jacobian[:3, :3]),
                                inertia=np.asarray(m.preset.body.inertia, dtype=float).copy(),

@@ -85,12 +85,6 @@ class Registry(Generic[T]):
         self._entries[name] = Entry(name, value, " ".join(summary.split()), len(self._entries))
         return value
 
-    def register(self, name: str, summary: str = ""):
-        """Decorator form of :meth:`add`."""
-        def deco(value: T) -> T:
-            return self.add(name, value, summary)
-        return deco
-
     def entry(self, name: str) -> Entry[T]:
         """The entry called ``name``; a one-line :class:`MfiInputError` naming the choices."""
         try:

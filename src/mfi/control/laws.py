@@ -30,7 +30,7 @@ from mfi.control.protocol import COMPILED_LAWS, Law
 from mfi.dispatch import compiled_dispatch
 from mfi.jit import njit
 
-__all__ = ["COMPILED_LAWS", "LAWS", "law_update", "register"]
+__all__ = ["COMPILED_LAWS", "law_update", "register"]
 
 
 def register(law: Law) -> Law:
@@ -46,8 +46,6 @@ register(paper_stroke.LAW)
 register(large_basin.LAW)
 register(paper_tuned.LAW)
 
-#: code -> name of every compiled law.
-LAWS = {e.code: e.name for e in COMPILED_LAWS.entries()}
 
 
 @njit(cache=True)

@@ -7,11 +7,10 @@ disturbances see the absolute time ``t_start + t``: the wind table is interpolat
 stage, and an impulse is applied at the first step boundary at or after its time.  The kernel
 also returns the mean body wrench over the wingbeat, integrated with the RK4 stage weights.
 
-:func:`fly_kernel` flies a whole flight under a compiled controller law
-(:mod:`mfi.control.laws`); :func:`batch_kernel` flies many in parallel.  :func:`fly_start` and
-:func:`fly_part` (:func:`batch_start`, :func:`batch_part`) fly the same in parts of wingbeats,
-the controller memory and impulse cursor carried between them, so that the caller can return
-to Python (and hear an interrupt) between parts.  Each stops at the first
+:func:`fly_start` and :func:`fly_part` fly a flight under a compiled controller law
+(:mod:`mfi.control.laws`) in parts of wingbeats, the controller memory and impulse cursor
+carried between them, so that the caller can return to Python (and hear an interrupt) between
+parts; :func:`batch_start` and :func:`batch_part` fly many in parallel.  Each stops at the first
 state outside the envelope or invalid parameter set and returns the number of completed
 wingbeats and a :class:`mfi.sim.status.FlightStatus` code.
 """
@@ -29,8 +28,7 @@ from mfi.jit import njit, prange
 from mfi.sim.status import FlightStatus, envelope_code, params_valid
 from mfi.slots import I_IXX, I_IYY, I_IZZ, I_MASS, N_STATE, OMEGA0, QUAT, QUAT0, VEL0
 
-__all__ = ["wind_at", "wingbeat_kernel", "fly_kernel", "fly_start", "fly_part", "batch_kernel",
-           "batch_start", "batch_part"]
+__all__ = ["wind_at", "wingbeat_kernel", "fly_start", "fly_part", "batch_start", "batch_part"]
 
 _INVALID = int(FlightStatus.INVALID_PARAMS)
 
@@ -144,26 +142,6 @@ def wingbeat_kernel(x0, u, P, span, n, t_start, wt0, wdt, wind, imp, i_imp, x_ou
 
 
 @njit(cache=True)
-def fly_kernel(x0, P, span, n, kind, cdata, c0, wt0, wdt, wind, imp, X, U, W, T, Xf, Wf):
-    """Fly one flight under compiled law ``kind``; returns ``(wingbeats, status code)``.
-
-    Fills ``X`` (N + 1, 13) states at wingbeat boundaries, ``U`` (N, 4) parameters, ``W`` (N, 6)
-    mean wrenches, ``T`` (N + 1,) times [s], and the within-wingbeat records ``Xf``
-    (N, n + 1, 13), ``Wf`` (N, n + 1, 6) unless their second axis is 0.  On an invalid
-    parameter set, ``U[wingbeats]`` holds it; rows past the last good state are not defined.
-    The same flight as :func:`fly_start` and then :func:`fly_part` over ``[0, N)`` (or over
-    consecutive parts of it), bit for bit.
-    """
-    c = c0.copy()
-    code = fly_start(x0, X, T)
-    if code != 0:
-        return 0, code
-    done, code, i_imp = fly_part(P, span, n, kind, cdata, c, wt0, wdt, wind, imp, 0, 0,
-                                 U.shape[0], X, U, W, T, Xf, Wf)
-    return done, code
-
-
-@njit(cache=True)
 def fly_start(x0, X, T):
     """The flight's first boundary: ``X[0] = x0``, ``T[0] = 0``; returns its envelope code."""
     for i in range(N_STATE):
@@ -180,8 +158,13 @@ def fly_part(P, span, n, kind, cdata, c, wt0, wdt, wind, imp, i_imp, j0, j1, X, 
     ``c`` is the controller memory at boundary ``j0``, updated in place, and ``i_imp`` the
     index of the first impulse not yet applied: a flight flown in consecutive parts, each
     given what the last one left, is the flight flown in one part, bit for bit (the caller
-    returns to Python between parts, where a pending interrupt is raised).  Outputs as
-    :func:`fly_kernel`.
+    returns to Python between parts, where a pending interrupt is raised).
+
+    Fills, for ``j`` in the part, ``X[j + 1]`` (13,) the state at the wingbeat's end, ``U[j]``
+    (4,) its parameters, ``W[j]`` (6,) its mean wrench, ``T[j + 1]`` the time [s], and the
+    within-wingbeat records ``Xf[j]`` (n + 1, 13), ``Wf[j]`` (n + 1, 6) unless their second axis
+    is 0.  On an invalid parameter set ``U[j]`` holds it; rows past the last good state are not
+    defined.
 
     Returns
     -------
@@ -209,27 +192,6 @@ def fly_part(P, span, n, kind, cdata, c, wt0, wdt, wind, imp, i_imp, j0, j1, X, 
 
 
 @njit(cache=True, parallel=True)
-def batch_kernel(X0, P, span, n, kind, cdata, c0, wt0, wdt, wind, wind_index, imp, X, U, W, T,
-                 done, status):
-    """:func:`fly_kernel` for ``B`` flights in parallel.
-
-    Per flight ``b``: ``X0[b]``, packed model ``P[b]``, law data ``cdata[b]`` and memory
-    ``c0[b]``, wind table ``wind_index[b]`` of ``(wt0, wdt, wind)`` (K tables of M rows),
-    impulses ``imp[b]`` (E, 7; rows with time ``inf`` are padding).  Fills ``X, U, W, T`` (with a
-    leading axis B) and ``done[b]``, ``status[b]``.
-    """
-    N = U.shape[1]
-    for b in prange(X0.shape[0]):
-        Xf = np.empty((N, 0, N_STATE))
-        Wf = np.empty((N, 0, 6))
-        iw = wind_index[b]
-        d, s = fly_kernel(X0[b], P[b], span, n, kind, cdata[b], c0[b], wt0[iw], wdt[iw],
-                          wind[iw], imp[b], X[b], U[b], W[b], T[b], Xf, Wf)
-        done[b] = d
-        status[b] = s
-
-
-@njit(cache=True, parallel=True)
 def batch_start(X0, X, T, done, status):
     """:func:`fly_start` for ``B`` flights: ``done[b] = 0``, ``status[b]`` the start's code."""
     for b in prange(X0.shape[0]):
@@ -244,8 +206,8 @@ def batch_part(P, span, n, kind, cdata, c, wt0, wdt, wind, wind_index, imp, i_im
 
     ``c`` (B, C) controller memories and ``i_imp`` (B,) impulse cursors are carried in place
     from part to part; a flight that has ended (``status[b] != 0``) is left as it is.  Started
-    by :func:`batch_start`, the parts ``[0, j1), [j1, j2), ... [., N)`` fly what
-    :func:`batch_kernel` flies, bit for bit.
+    by :func:`batch_start`, any division into parts ``[0, j1), [j1, j2), ... [., N)`` flies the
+    same flights, bit for bit.
     """
     N = U.shape[1]
     for b in prange(P.shape[0]):
