@@ -161,3 +161,11 @@ def test_every_kernel_takes_its_decorator_from_mfi_jit():
                 names = {node.attr} & JIT_DECORATORS if node.value.id in ("numba", "nb") else set()
             wrong += [f"{path.name}:{node.lineno} {n}" for n in sorted(names)]
     assert wrong == []
+
+
+def test_flying_a_hover_does_not_import_scipy_signal():
+    """Start-up (issue 20 item 4): the flight path and the LQR import ``scipy.signal`` (about
+    1.3 s) only where a pole placement needs it."""
+    code = ("import sys; import mfi.cli.common, mfi.sim, mfi.controllers, mfi.control.lqr, "
+            "mfi.experiments.hover; print('scipy.signal' in sys.modules)")
+    assert _python(code).strip() == "False"

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-from scipy.signal import place_poles
 
 __all__ = ["SisoModel", "PlaceResult", "paper_models", "discretize_zoh", "place",
            "DEFAULT_POLES_S"]
@@ -94,5 +93,7 @@ def discretize_zoh(A: np.ndarray, b: np.ndarray, T: float) -> tuple[np.ndarray, 
 
 def place(Ad: np.ndarray, bd: np.ndarray, poles) -> PlaceResult:
     """State feedback ``u = -K x`` placing the eigenvalues of ``Ad - bd K`` at ``poles``."""
+    from scipy.signal import place_poles  # lazy: start-up time (scipy.signal takes ~1.3 s)
+
     res = place_poles(Ad, bd, np.asarray(poles))
     return PlaceResult(K=res.gain_matrix, poles=np.sort_complex(res.computed_poles))
