@@ -130,6 +130,18 @@ def test_dask_backend_matches_local(tmp_path):
     assert json.dumps(remote["failures"]) == json.dumps(local["failures"])
 
 
+
+def test_dask_backend_matches_local_with_sensors(tmp_path):
+    """Issue 20 item 5: a sensed run on a Dask cluster writes the local run's table."""
+    distributed = pytest.importorskip("distributed")
+    spec = MonteCarloSpec(**{**SPEC, "n": 3, "wingbeats": 6}, chunk=2, sensors="mocap")
+    run_montecarlo(spec, tmp_path / "local", workers=1)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        run_montecarlo(spec, tmp_path / "dask", scheduler=cluster.scheduler_address)
+    assert (tmp_path / "dask" / "flights.csv").read_text() == \
+        (tmp_path / "local" / "flights.csv").read_text()
+
 # --- faults found by a new user's trial, each reproduced before its fix ---
 
 def test_bad_spec_values_get_one_line_errors_naming_the_flag():
