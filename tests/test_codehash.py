@@ -12,6 +12,7 @@ import numba
 
 import mfi
 from mfi import codehash
+from mfi.kernel_reach import reachable_sources
 
 PACKAGE = Path(mfi.__file__).resolve().parent
 
@@ -96,6 +97,29 @@ def test_kernel_hash_changes_with_what_kernels_reach_only(tmp_path):
     for rel in ("body.py", "slots.py", "control/laws.py", "control/lqr.py", "dispatch.py"):
         assert _changes_kernel_hash(copy, rel), rel
 
+
+
+def test_the_kept_analysis_is_the_analysis_until_a_source_changes(tmp_path, monkeypatch):
+    """Start-up (issue 20 item 4): the package's kernel sources are kept with the sources'
+    signature; an edit that changes what the kernels reach is seen at once."""
+    copy = _copy(tmp_path)
+    monkeypatch.setattr(codehash, "_PACKAGE", copy.resolve())
+    monkeypatch.setenv("MFI_NUMBA_CACHE_DIR", str(tmp_path / "nb"))
+    calls = []
+
+    def counting(root):
+        calls.append(root)
+        return reachable_sources(root)
+
+    monkeypatch.setattr(codehash, "reachable_sources", counting)
+    first = codehash.kernel_sources(copy)
+    assert codehash.kernel_sources(copy) == first and len(calls) == 1  # kept
+    assert list((tmp_path / "nb").glob("reach-*.json"))
+    new = copy / "extra_kernel.py"  # a new module with a compiled function
+    assert new not in first
+    new.write_text("from mfi.jit import njit\n\n\n@njit(cache=True)\ndef f(x):\n    return x\n")
+    again = codehash.kernel_sources(copy)
+    assert len(calls) == 2 and again == reachable_sources(copy) and new in again
 
 def _package(root: Path, files: dict[str, str]) -> Path:
     root.mkdir()

@@ -26,6 +26,7 @@ This module imports nothing of the package but :mod:`mfi._version` and :mod:`mfi
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import sys
 import tempfile
@@ -64,8 +65,45 @@ def source_hash(root: str | Path | None = None) -> str:
 
 def kernel_sources(root: str | Path | None = None) -> list[Path]:
     """The modules the compiled kernels can reach (sorted), from the package's compiled
-    functions through the names they use (:func:`mfi.kernel_reach.reachable_sources`)."""
-    return reachable_sources(_PACKAGE if root is None else Path(root))
+    functions through the names they use (:func:`mfi.kernel_reach.reachable_sources`).
+
+    For the installed package the answer is kept in ``<numba cache>/reach-<path key>.json``
+    with the size and modification time of every source file, and read back while none of
+    them changed: the analysis of the sources costs about 0.3 s of every command's start.
+    Any edit, added or removed file changes the signature and the analysis runs again; a
+    cache that cannot be read or written is ignored.
+    """
+    root = _PACKAGE if root is None else Path(root)
+    if root.resolve() != _PACKAGE:
+        return reachable_sources(root)
+    memo = _requested_numba_dir()[0] / (
+        f"reach-{hashlib.sha256(str(root).encode()).hexdigest()[:12]}.json")
+    signature = _stat_signature(root)
+    try:
+        kept = json.loads(memo.read_text())
+        if kept["signature"] == signature:
+            return [root / p for p in kept["sources"]]
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    found = reachable_sources(root)
+    try:
+        memo.parent.mkdir(parents=True, exist_ok=True)
+        tmp = memo.with_name(f"{memo.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps({"signature": signature, "sources": [
+            p.relative_to(root).as_posix() for p in found]}))
+        os.replace(tmp, memo)  # whole or not at all, for processes starting together
+    except (OSError, ValueError):
+        pass
+    return found
+
+
+def _stat_signature(root: Path) -> str:
+    """SHA-256 (hex) over the relative path, size and modification time of every source."""
+    h = hashlib.sha256()
+    for p in _sources(root):
+        st = p.stat()
+        h.update(f"{p.relative_to(root).as_posix()}\0{st.st_size}\0{st.st_mtime_ns}\0".encode())
+    return h.hexdigest()
 
 
 def kernel_hash(root: str | Path | None = None) -> str:
