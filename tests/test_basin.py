@@ -74,3 +74,20 @@ def test_cli_rejects_a_bad_count_in_one_line(capsys, tmp_path):
     code, out, err = run(capsys, "basin", "--n", "0", "--out", str(tmp_path / "o"))
     assert code == 2 and out == "" and err.count("\n") == 1 and "--n" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_cli_flies_the_lqr_on_a_named_family_on_a_hinged_robot(capsys, tmp_path):
+    """Issue 19 item 2: the study runs on the passive-hinge robot with its own family."""
+    from cli_run import run
+
+    code, out, err = run(capsys, "basin", "--preset", "robobee", "--kinematics", "robot",
+                         "--n", "2", "--wingbeats", "4", "--out", str(tmp_path / "b"),
+                         "--json")
+    assert code == 0, err
+    runs = json.loads(out)["runs"]
+    assert [(r["controller"], r["kinematics"], r["moving"]) for r in runs] == [
+        ("lqr", "robot", False), ("lqr", "robot", True)]
+    assert all(sum(r["count_by_bin"]) == 2 for r in runs)
+    code, out, err = run(capsys, "basin", "--kinematics", "nope", "--out", str(tmp_path / "c"))
+    assert code == 2 and out == "" and err.count("\n") == 1 and "nope" in err
+    assert not (tmp_path / "c").exists()

@@ -64,3 +64,11 @@ def test_cli_wind_bad_arguments_exit_2(capsys, tmp_path):
             main(["wind", "--out", str(tmp_path / "w"), *args])
         err = capsys.readouterr().err
         assert e.value.code == 2 and err.count("\n") == 1 and not (tmp_path / "w").exists()
+
+
+def test_cli_wind_names_an_unknown_family_in_one_line(capsys, tmp_path):
+    from cli_run import run
+
+    code, out, err = run(capsys, "wind", "--kinematics", "nope", "--out", str(tmp_path / "w"))
+    assert code == 2 and out == "" and err.count("\n") == 1 and "nope" in err
+    assert not (tmp_path / "w").exists()

@@ -25,12 +25,22 @@ from mfi.limits import check_count, check_flights
 from mfi.sensing.suites import get_suite
 
 
+def _family(name: str) -> str:
+    """The registered name of the family ``name`` (a one-line error for an unknown one)."""
+    from mfi.kinematics import family  # lazy: start-up time
+
+    return family(name).name
+
+
 @app.command()
 def wind(preset: PresetOpt = "mfi",
          flights: Annotated[int, typer.Option(help="Turbulence flights per sigma.")] = 100,
          seed: Annotated[int, typer.Option(help="Seed of the turbulence realisations "
                                            "(flight i: (seed, i)).")] = 0,
          wingbeats: Annotated[int, typer.Option(help="Wingbeats per flight.")] = 300,
+         kinematics: Annotated[str | None, typer.Option(
+             "--kinematics", help="Fly the LQR on this family alone (default: on stroke and "
+             "on antisymmetric); e.g. robot for a preset with a passive hinge.")] = None,
          out: OutOpt = Path("mfi-out/wind"),
          as_json: JsonOpt = False) -> None:
     """Wind study of the LQR configurations: steady wind held per direction, 1-cosine gusts,
@@ -47,7 +57,9 @@ def wind(preset: PresetOpt = "mfi",
     check_count("--flights", flights)
     check_count("--wingbeats", wingbeats)
     model = _model(preset)  # validate the preset before anything runs
-    cfg = WindStudyConfig(flights=flights, seed=seed, wingbeats=wingbeats, preset=preset)
+    cfg = WindStudyConfig(flights=flights, seed=seed, wingbeats=wingbeats, preset=preset,
+                          **({} if kinematics is None else
+                             {"configurations": (("lqr", _family(kinematics)),)}))
     total, held = study_size(cfg)
     # the gusts and the turbulence are sampled for whole flights
     check_flights(wingbeats, total, held=held, wind_steps=model.numerics.steps_per_wingbeat,
@@ -125,6 +137,9 @@ def basin(preset: PresetOpt = "mfi",
           max_rate_radps: Annotated[float, typer.Option(
               "--max-rate-radps", help="Spinning starts: each body rate in +-this.")] = 20.0,
           wingbeats: Annotated[int, typer.Option(help="Wingbeats per flight.")] = 200,
+          kinematics: Annotated[str | None, typer.Option(
+              "--kinematics", help="Fly the LQR on this family alone (default: the recovery "
+              "studies' rows); e.g. robot for a preset with a passive hinge.")] = None,
           out: OutOpt = Path("mfi-out/basin"),
           as_json: JsonOpt = False) -> None:
     """Success rate against the angle from upright for every controller (but paper,
@@ -140,7 +155,9 @@ def basin(preset: PresetOpt = "mfi",
         if sys.stderr.isatty():
             sys.stderr.write(f"mfi: {msg}\n")
 
-    res = run_basin(cfg, out, progress=note)
+    fam = None if kinematics is None else _family(kinematics)
+    res = run_basin(cfg, out, runs=None if fam is None else [("lqr", fam, f"lqr-{fam}")],
+                    progress=note)
     _emit(res, as_json, [*basin_table(res), f"wrote {', '.join(res['files'].values())}"])
 
 
