@@ -161,7 +161,7 @@ def test_mfi_in_current_directory_does_not_shadow_the_preset(capsys, tmp_path, m
 
 
 COMMANDS_WITH_OUT = ("forces", "identify", "hover", "montecarlo", "results", "validate",
-                     "wind", "animate", "mintime", "basin", "agility")
+                     "wind", "animate", "mintime", "basin", "agility", "track")
 
 
 def test_empty_out_list_covers_every_command_with_out():

@@ -22,6 +22,7 @@ from mfi.errors import MfiInputError
 from mfi.cli import model as _model_commands  # noqa: E402,F401  isort: skip
 from mfi.cli import flight as _flight_commands  # noqa: E402,F401  isort: skip
 from mfi.cli import studies as _study_commands  # noqa: E402,F401  isort: skip
+from mfi.cli import track as _track_commands  # noqa: E402,F401  isort: skip
 from mfi.cli.model import _identify_lines  # noqa: E402,F401  isort: skip
 from mfi.codehash import kernels_cold
 

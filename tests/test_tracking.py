@@ -1,0 +1,252 @@
+"""Trajectory tracking: references, forward-flight trim, the tracking law, ``mfi track``."""
+
+import json
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cli_run import run
+from mfi.cache import resolve_lift_maximum
+from mfi.control.tracking import TrackingController, TrimTable
+from mfi.control.trajectory import (
+    TRAJECTORIES,
+    Reference,
+    default_ramp_s,
+    make_trajectory,
+    smooth_step,
+)
+from mfi.controllers import build_controller
+from mfi.errors import MfiInputError
+from mfi.experiments.track import build_tracking, run_track, track_metrics
+from mfi.rotations import euler_from_quat
+from mfi.sim import simulate
+from mfi.sim.forward import (
+    find_forward_trim,
+    forward_envelope,
+    linearize_moving,
+    trim_table,
+    within_limits,
+)
+from mfi.sim.trim import find_trim, linearize
+from mfi.slots import POS, QUAT, VEL
+
+ALL = [make_trajectory("hover", position_m=(0.02, -0.01, 0.005), ramp_s=0.2),
+       make_trajectory("waypoints", points_m=((0.05, 0, 0), (0.05, 0.05, 0.02)), hold_s=0.05),
+       make_trajectory("line", speed_mps=1.0, heading_deg=30.0),
+       make_trajectory("circle"),
+       make_trajectory("figure8", radius_m=0.04, speed_mps=0.3),
+       make_trajectory("climb")]
+
+
+@pytest.fixture(scope="module")
+def stroke(model):
+    return resolve_lift_maximum(replace(model, kinematics="stroke"))
+
+
+def test_every_registered_trajectory_is_tested():
+    assert sorted(t.name for t in ALL) == sorted(TRAJECTORIES.names())
+
+
+@pytest.mark.parametrize("traj", ALL, ids=lambda t: t.name)
+def test_derivatives_match_finite_differences(traj):
+    h = 1e-6
+    ts = np.linspace(0.0, traj.duration_s, 37)[1:-1]
+    for t in ts:
+        r = traj.sample(t)
+        lo, hi = traj.sample(t - h), traj.sample(t + h)
+        np.testing.assert_allclose(r.v_w, (hi.p_w - lo.p_w) / (2 * h), atol=1e-6)
+        np.testing.assert_allclose(r.a_w, (hi.v_w - lo.v_w) / (2 * h), atol=2e-4)
+        assert r.yaw_rad == 0.0
+    start = traj.sample(0.0)  # every reference starts at the origin at rest
+    assert np.allclose(start.p_w, 0) and np.allclose(start.v_w, 0) and np.allclose(start.a_w, 0)
+
+
+def test_speed_and_shape_after_the_ramp():
+    c = make_trajectory("circle", radius_m=0.05, speed_mps=0.25)
+    for t in np.linspace(c.ramp_s, c.duration_s, 9):
+        r = c.sample(t)
+        assert np.linalg.norm(r.v_w) == pytest.approx(0.25, rel=1e-12)
+        assert np.linalg.norm(r.p_w - [0, 0.05, 0]) == pytest.approx(0.05, rel=1e-12)
+        assert np.linalg.norm(r.a_w) == pytest.approx(0.25 ** 2 / 0.05, rel=1e-9)
+    line = make_trajectory("line", speed_mps=1.0)
+    assert line.ramp_s == default_ramp_s(1.0) > 0.3  # a longer ramp at speed
+    assert np.linalg.norm(line.sample(line.duration_s).p_w) == pytest.approx(line.length_m)
+    assert smooth_step(0.5) == (0.5, 1.875, 0.0)
+
+
+def test_bad_trajectory_options_are_one_line_errors():
+    with pytest.raises(MfiInputError, match="radius"):
+        make_trajectory("circle", radius_m=-1.0)
+    with pytest.raises(MfiInputError, match="takes no radius_m"):
+        make_trajectory("line", radius_m=0.1)
+    with pytest.raises(MfiInputError, match="unknown trajectory"):
+        make_trajectory("spiral")
+
+
+def test_forward_trim_at_rest_is_the_hover_trim(stroke):
+    hover, ft = find_trim(stroke), find_forward_trim(stroke)
+    np.testing.assert_array_equal(ft.trim.state, hover.state)
+    np.testing.assert_array_equal(ft.trim.params, hover.params)
+    lin0, lin = linearize(stroke, hover), linearize_moving(stroke, ft)
+    np.testing.assert_array_equal(lin.A, lin0.A)
+    np.testing.assert_array_equal(lin.B, lin0.B)
+
+
+def test_trimmed_forward_flight_holds_its_speed(stroke):
+    """From the orbit at 0.5 m/s, the trim's parameters held open loop keep the mean velocity
+    and the attitude for five wingbeats (the orbit is unstable: it drifts off slowly)."""
+    g = None
+    for s in np.arange(0.05, 0.5 + 1e-9, 0.05):
+        ft = find_forward_trim(stroke, (s, 0.0, 0.0), guess=g)
+        g = ft.trim
+    assert ft.pitch_deg > 5.0  # nose down, leaning into the flight
+    rec = simulate(stroke, ft.trim.state, np.tile(ft.trim.params, (5, 1)))
+    mean_v = np.diff(rec.states[:, POS], axis=0) * ft.trim.params[3]
+    np.testing.assert_allclose(mean_v, [[0.5, 0.0, 0.0]] * 5, atol=1e-5)
+    np.testing.assert_allclose(rec.states[:, VEL], [ft.trim.state[VEL]] * 6, atol=1e-5)
+    np.testing.assert_allclose(np.abs(rec.states[:, QUAT] @ ft.trim.state[QUAT]), 1.0,
+                               atol=1e-9)
+    # a hover trim's parameters in the same start lose speed: the forward trim is not hover's
+    slow = simulate(stroke, ft.trim.state, np.tile(find_trim(stroke).params, (5, 1)))
+    assert abs(np.diff(slow.states[:, POS], axis=0)[-1, 0] * ft.trim.params[3] - 0.5) > 1e-3
+
+
+def test_envelope_pitch_grows_with_speed(stroke):
+    rows, fastest = forward_envelope(stroke, [0.0, 0.25, 0.5])
+    assert [r.held for r in rows] == [True, True, True]
+    pitch = [r.pitch_deg for r in rows]
+    assert pitch[0] < pitch[1] < pitch[2]
+    assert fastest == 0.5  # the sweep stops at the fastest speed asked for
+    assert within_limits(stroke, find_trim(stroke))
+
+
+def test_trim_table_follows_the_reference(stroke):
+    traj = make_trajectory("line", speed_mps=0.5, length_m=0.1)
+    tab = trim_table(stroke, traj, spacing_s=0.02)
+    assert isinstance(tab, TrimTable) and tab.t_s[-1] >= traj.duration_s
+    assert np.all(np.isfinite(tab.params)) and np.all(np.diff(tab.t_s) == pytest.approx(0.02))
+    # at the end of the ramp the trim is the forward trim at the speed, no acceleration
+    x, u = tab.at(tab.t_s[-1])
+    assert x[VEL][0] == pytest.approx(0.5, abs=0.05) and u[0] < 0  # phi0 < 0: pitch forward
+
+
+def _circle_segment():
+    return make_trajectory("circle", radius_m=0.05, speed_mps=0.25, laps=0.6)
+
+
+def test_tracking_follows_a_circle_segment(model):
+    """Measured: 0.28 mm at worst over the first 0.6 lap; without feed-forward 29 mm."""
+    traj = _circle_segment()
+    ctl, m, f0, _ = build_tracking(model, traj)
+    res = run_track(ctl, m, f0)
+    assert res.record.status.ok
+    assert res.metrics["max_mm"] < 0.5
+    assert res.metrics["saturated_fraction"] == 0.0
+    # the reference moved: the error is small against the distance flown
+    assert np.linalg.norm(res.ref_p_w[-1]) > 0.05
+    lag, m2, f02, _ = build_tracking(model, traj, feedforward="none")
+    assert run_track(lag, m2, f02).metrics["max_mm"] > 10.0
+
+
+def test_tracking_a_fast_line(model):
+    """1 m/s after a 0.47 s ramp: measured 0.45 mm at worst, 0.19 mm RMS after the ramp;
+    without the rate feed-forward 1.93 mm and 0.72 mm."""
+    traj = make_trajectory("line", speed_mps=1.0, length_m=0.4)
+    ctl, m, f0, _ = build_tracking(model, traj)
+    res = run_track(ctl, m, f0)
+    assert res.record.status.ok
+    assert res.metrics["rms_after_lap_mm"] < 0.4 and res.metrics["max_mm"] < 0.8
+    assert res.record.states[-1, POS][0] > 0.35
+    no_rate = run_track(replace(ctl, rate_feedforward=False), m, f0)
+    assert no_rate.metrics["max_mm"] > 2 * res.metrics["max_mm"]
+
+
+def test_track_metrics():
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    e = np.array([[0.01, 0, 0], [0.0, 0.003, 0], [0.0, 0, 0.004], [0.0, 0, 0]])
+    m = track_metrics(t, e, 1.5)
+    assert m["rms_after_lap_mm"] == pytest.approx(np.sqrt(16 / 2))
+    assert m["rms_window"] == "after the first lap"
+    assert track_metrics(t, e, 2.5)["rms_window"].startswith("the whole flight (")
+    assert m["max_mm"] == pytest.approx(10.0) and m["max_after_lap_mm"] == pytest.approx(4.0)
+
+
+@pytest.mark.parametrize("args", [
+    ("--trajectory", "spiral"),
+    ("--trajectory", "line", "--radius-mm", "50"),
+    ("--trajectory", "circle", "--radius-mm", "-5"),
+    ("--trajectory", "waypoints"),
+    ("--trajectory", "waypoints", "--waypoints-mm", "1,2"),
+    ("--trajectory", "line", "--length-mm", "2000"),
+    ("--controller", "paper"),
+    ("--feedforward", "magic"),
+    ("--flights", "0"),
+    ("--mass-error-pct", "-1"),
+])
+def test_cli_bad_input_is_one_line(capsys, tmp_path, args):
+    code, out, err = run(capsys, "track", *args, "--out", str(tmp_path / "t"))
+    assert code == 2 and out == "" and err.count("\n") == 1 and err.startswith("mfi: error:")
+    assert not (tmp_path / "t").exists()
+
+
+def test_cli_writes_the_files(capsys, tmp_path):
+    code, out, err = run(capsys, "track", "--trajectory", "waypoints", "--waypoints-mm",
+                         "10,0,0", "--speed-mps", "0.2", "--hold-s", "0.02", "--out",
+                         str(tmp_path / "t"), "--json")
+    obj = json.loads(out)
+    # a 10 mm move at the ramps' 4 m/s^2: measured 0.91 mm RMS, 1.20 mm at worst
+    assert code == 0 and obj["status"] == "ok" and obj["rms_after_lap_mm"] < 1.5
+    assert obj["rms_window"] == "the whole flight"
+    for f in ("track.csv", "track.json", "track.png"):
+        assert (tmp_path / "t" / f).exists()
+    head = (tmp_path / "t" / "track.csv").read_text().splitlines()[0].split(",")
+    assert head[:3] == ["wingbeat", "t_s", "ref_x_m"] and "phi0" in head
+
+
+def test_the_docs_list_exactly_the_registered_trajectories():
+    table = TRAJECTORIES.table(name_header="trajectory", with_code=False)
+    text = (Path(__file__).resolve().parents[1] / "docs" / "tracking.md").read_text()
+    assert table in text, f"docs/tracking.md should hold the table\n{table}"
+
+
+@dataclass(frozen=True)
+class _Turned:
+    """A reference with a yaw: creeping along W x at 10 mm/s, the nose turned 0.3 rad."""
+
+    name: str = "turned"
+    duration_s: float = 1.0
+    lap_s: float = 0.0
+
+    def sample(self, t_s):
+        return Reference(np.array([0.01 * t_s, 0, 0]), np.array([0.01, 0, 0]), np.zeros(3), 0.3)
+
+
+def test_a_reference_with_a_yaw_is_flown_in_its_heading_frame(model):
+    lqr, m, _ = build_controller("lqr", model)
+    table = TrimTable(np.array([0.0]), lqr.trim_state[None].copy(),
+                      lqr.trim_params[None].copy())
+    rec = simulate(m, lqr.trim_state, controller=TrackingController(lqr, _Turned(), table),
+                   n_wingbeats=150)
+    assert rec.status.ok
+    assert euler_from_quat(rec.states[-1, QUAT])[2] == pytest.approx(0.3, abs=0.005)
+    # measured 0.8 mm behind: the hover trim as feed-forward does not know the 10 mm/s
+    assert np.linalg.norm(rec.states[-1, POS] - [0.01 * rec.t_s[-1], 0, 0]) < 2e-3
+
+
+def test_the_mpc_tracks_as_the_lqr_where_no_bound_is_touched(model):
+    """Unconstrained, the MPC's first move is its LQR's (docs/control.md), whose altitude
+    weights differ from ``lqr``'s (MPC_SETTINGS): on the circle segment, which saturates
+    nothing, the two paths differ by 9 um (measured); a second flight of the same controller
+    starts from the hover orbit again (the MPC's trim is overwritten in flight)."""
+    pytest.importorskip("osqp")
+    traj = make_trajectory("circle", radius_m=0.05, speed_mps=0.25, laps=0.3)
+    lqr, m, f0, table = build_tracking(model, traj)
+    mpc, m2, _, _ = build_tracking(model, traj, controller="mpc")
+    a, b = run_track(lqr, m, f0), run_track(mpc, m2, f0)
+    assert b.record.status.ok and b.metrics["saturated_fraction"] == 0.0
+    assert b.metrics["max_mm"] < 0.5
+    assert np.abs(b.record.states[:, POS] - a.record.states[:, POS]).max() < 5e-5
+    again = run_track(mpc, m2, f0)
+    np.testing.assert_array_equal(again.record.states, b.record.states)
