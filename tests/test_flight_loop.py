@@ -41,8 +41,10 @@ def test_every_controller_flies_the_same_through_every_path(built, name):
     starts = np.stack([X0, hover_state((0.0, 0.01, 0.0), (0.1, 0.2, -0.3))])
     compiled = simulate(m, starts[0], controller=ctl, n_wingbeats=12)
     python = simulate(m, starts[0], controller=ctl, n_wingbeats=12, use_compiled=False)
-    batch = simulate_batch(m, starts, controller=ctl, n_wingbeats=12)
-    serial = simulate_batch(m, starts, controller=ctl, n_wingbeats=12, parallel=False)
+    # the scalar batch kernel: bit for bit the single flight
+    batch = simulate_batch(m, starts, controller=ctl, n_wingbeats=12, lanes=False)
+    serial = simulate_batch(m, starts, controller=ctl, n_wingbeats=12, parallel=False,
+                            lanes=False)
     for rec in (python, batch.flight(0), serial.flight(0)):
         np.testing.assert_array_equal(rec.states, compiled.states)
         np.testing.assert_array_equal(rec.params, compiled.params)
@@ -51,6 +53,12 @@ def test_every_controller_flies_the_same_through_every_path(built, name):
     np.testing.assert_array_equal(batch.states, serial.states)
     second = simulate(m, starts[1], controller=ctl, n_wingbeats=12)
     np.testing.assert_array_equal(batch.flight(1).states, second.states)
+    # the default, the lane kernel: the same flights to rounding, the same on one thread
+    lanes = simulate_batch(m, starts, controller=ctl, n_wingbeats=12)
+    one_thread = simulate_batch(m, starts, controller=ctl, n_wingbeats=12, parallel=False)
+    np.testing.assert_array_equal(lanes.states, one_thread.states)
+    for b, rec in enumerate((compiled, second)):
+        _close(lanes.flight(b), rec)
 
 
 def test_compiled_paper_law_equals_the_numpy_law(built, rng):
@@ -73,6 +81,17 @@ def test_an_open_loop_schedule_is_a_controller(model, rng):
     assert c.status is FlightStatus.INVALID_PARAMS and c.wingbeats == 5
     with pytest.raises(MfiInputError, match="row 1"):
         Schedule(np.array([[0, 0, 0, 130.0], [0, 0, 0, -1.0]]))
+
+
+def _close(rec, want, rel=1e-11):
+    """``rec`` flies ``want``'s flight to rounding: the same wingbeats and status, every state
+    component within ``rel`` of that component's largest magnitude over the flight (the lane
+    kernel's arithmetic is rearranged, so it is not bit for bit; issue 20 asks 1e-9)."""
+    assert rec.wingbeats == want.wingbeats and rec.status is want.status
+    a, b = rec.states, want.states
+    scale = np.abs(b).max(axis=0)
+    assert np.all(np.abs(a - b) <= rel * scale), np.abs(a - b).max(axis=0) / scale
+    np.testing.assert_allclose(rec.t_s, want.t_s, rtol=rel, atol=0.0)
 
 
 def _fast(model):
@@ -166,10 +185,12 @@ def test_batch_disturbances_per_flight_equal_single_flights(model):
     U = np.tile([0.1, -0.1, 0.2, 129.0], (2, 3, 1))
     winds = [Ramp(20.0), SteadyWind((0.3, 0.0, 0.0))]
     imps = [[], [Impulse(0.01, (1e-6, 0, 0))]]
-    batch = simulate_batch(m, np.stack([X0, X0]), U, wind=winds, impulses=imps)
+    batch = simulate_batch(m, np.stack([X0, X0]), U, wind=winds, impulses=imps, lanes=False)
+    lanes = simulate_batch(m, np.stack([X0, X0]), U, wind=winds, impulses=imps)
     for b in range(2):
         one = simulate(m, X0, U[b], wind=winds[b], impulses=imps[b])
         np.testing.assert_array_equal(batch.flight(b).states, one.states)
+        _close(lanes.flight(b), one)
 
 
 def test_estimator_of_the_true_state_flies_exactly_as_without_one(built):
@@ -256,7 +277,8 @@ def test_a_compiled_flight_in_parts_equals_the_flight_in_one_call(built, name):
         _same_flight(simulate(m, X0, part_wingbeats=part, **ends), short)
 
 
-def test_a_batch_in_any_parts_is_the_same_batch(built):
+@pytest.mark.parametrize("lanes", [False, True])
+def test_a_batch_in_any_parts_is_the_same_batch(built, lanes):
     ctl, m = built["large-basin"]
     m = _fast(m)
     f = 1.0 / 130.0  # about one wingbeat [s]
@@ -268,7 +290,7 @@ def test_a_batch_in_any_parts_is_the_same_batch(built):
     ref = None
     for part in (1, 3, N, None):
         rec = simulate_batch(m, X0s, controller=ctl, n_wingbeats=N, wind=winds,
-                             impulses=imps, part_wingbeats=part)
+                             impulses=imps, part_wingbeats=part, lanes=lanes)
         if ref is None:
             ref = rec  # one wingbeat per part, against which the other divisions are compared
         for field in ("t_s", "states", "params", "mean_wrench_b", "wingbeats"):
@@ -279,10 +301,15 @@ def test_a_batch_in_any_parts_is_the_same_batch(built):
     for b in range(3):
         one = simulate(m, X0s[b], controller=ctl, n_wingbeats=N, wind=winds[b],
                        impulses=imps[b], part_wingbeats=2)
-        np.testing.assert_array_equal(ref.flight(b).states, one.states)
+        if lanes:
+            _close(ref.flight(b), one)
+        else:
+            np.testing.assert_array_equal(ref.flight(b).states, one.states)
 
 
-def test_a_large_batch_in_groups_of_flights_equals_the_batch_in_one_group(built, monkeypatch):
+@pytest.mark.parametrize("lanes", [False, True])
+def test_a_large_batch_in_groups_of_flights_equals_the_batch_in_one_group(built, monkeypatch,
+                                                                          lanes):
     """More flights than PART_FLIGHT_WINGBEATS x threads fly in groups, one after the other
     (here groups of one or two flights): the same bits as all flights together."""
     import mfi.sim.flight as flight
@@ -294,7 +321,7 @@ def test_a_large_batch_in_groups_of_flights_equals_the_batch_in_one_group(built,
                     hover_state((2.0, 0.0, 0.0)), hover_state((0.0, 0.0, 0.01))])
     winds = [SteadyWind((0.3, 0.0, 0.0)), None, Ramp(5.0), None, None]
     imps = [[], [Impulse(2.5 * f, (1e-7, 0.0, 0.0))], [_kill(m, 6.5 * f)], [], []]
-    kw = dict(controller=ctl, n_wingbeats=12, wind=winds, impulses=imps)
+    kw = dict(controller=ctl, n_wingbeats=12, wind=winds, impulses=imps, lanes=lanes)
     together = simulate_batch(m, X0s, **kw)
     monkeypatch.setattr(flight, "PART_FLIGHT_WINGBEATS", 1)
     for parallel in (True, False):

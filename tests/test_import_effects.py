@@ -114,15 +114,17 @@ def batch_setup(model):
 
 def _threads_seen(monkeypatch, raise_inside=False):
     seen = []
-    real = flight.batch_part
 
-    def part(*args):
-        seen.append(numba.get_num_threads())
-        if raise_inside:
-            raise KeyboardInterrupt
-        return real(*args)
+    def counting(real):
+        def part(*args):
+            seen.append(numba.get_num_threads())
+            if raise_inside:
+                raise KeyboardInterrupt
+            return real(*args)
+        return part
 
-    monkeypatch.setattr(flight, "batch_part", part)
+    for name in ("batch_part", "lanes_part"):  # the scalar and the lane batch kernel
+        monkeypatch.setattr(flight, name, counting(getattr(flight, name)))
     return seen
 
 

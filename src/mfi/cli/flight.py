@@ -297,6 +297,8 @@ def bench(preset: PresetOpt = "mfi",
         f"single flight, one core : {res.single_wps:10.0f} wingbeats/s",
         f"batch of {res.batch_flights}, {res.threads} threads: {res.batch_wps:10.0f} "
         f"wingbeats/s ({r['batch_over_single']:.2f}x single)",
+        f"batch, previous kernel  : {res.batch_scalar_wps:10.0f} wingbeats/s (batch is "
+        f"{r['batch_over_batch_scalar']:.2f}x)",
         f"numpy reference         : {res.reference_wps:10.2f} wingbeats/s (single is "
         f"{r['single_over_reference']:.0f}x)",
         f"arithmetic limit        : {res.limit_wps:10.0f} wingbeats/s SIMD, "

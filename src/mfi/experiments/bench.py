@@ -3,7 +3,10 @@
 Measured in one run, on the paper's hover scenario under the LQR controller:
 
 * ``single``: one flight, one core (the serial compiled closed-loop kernel);
-* ``batch``: many flights on all numba threads (the parallel kernel);
+* ``batch``: many flights on all numba threads (the parallel kernel: the lane-vectorised
+  :mod:`mfi.sim.lanes` where it applies);
+* ``batch_scalar``: the same flights on the previous batch kernel (one scalar flight per
+  thread, :func:`mfi.sim.kernel.batch_part`), for the ratio of the two in one run;
 * ``reference``: the plain-numpy reference path (:mod:`mfi.aero.reference`) of the same
   equations, same steps and span stations, open loop at the trim parameters;
 * ``limit``: an estimate of the machine's arithmetic limit, the flops of one wingbeat (counted
@@ -29,8 +32,9 @@ from mfi.sim import simulate_batch
 
 __all__ = ["BenchResult", "run_bench", "flops_per_wingbeat", "peak_flops", "MEASUREMENTS"]
 
-#: Timed measurements of a bench (single, batch, reference), each for at least ``min_seconds``.
-MEASUREMENTS = 3
+#: Timed measurements of a bench (single, batch, batch_scalar, reference), each for at least
+#: ``min_seconds``.
+MEASUREMENTS = 4
 
 # Flops of one blade element per RK4 stage and of the per-wing and per-stage overheads,
 # counted from mfi/aero/kernels.py and mfi/body.py (transcendentals as 20 flops each).
@@ -87,11 +91,14 @@ class BenchResult:
     limit_wps: float
     limit_scalar_wps: float
     cpu: str
+    batch_scalar_wps: float = float("nan")
 
     def to_json(self) -> dict:
         return {"single": {"wingbeats_per_s": self.single_wps},
                 "batch": {"flights": self.batch_flights, "threads": self.threads,
                           "wingbeats_per_s": self.batch_wps},
+                "batch_scalar": {"flights": self.batch_flights, "threads": self.threads,
+                                 "wingbeats_per_s": self.batch_scalar_wps},
                 "reference": {"wingbeats_per_s": self.reference_wps},
                 "steps_per_wingbeat": self.steps_per_wingbeat,
                 "span_stations": self.span_stations,
@@ -100,6 +107,7 @@ class BenchResult:
                 "flops_per_wingbeat": self.flops_per_wingbeat,
                 "ratios": {"single_over_reference": self.single_wps / self.reference_wps,
                            "batch_over_single": self.batch_wps / self.single_wps,
+                           "batch_over_batch_scalar": self.batch_wps / self.batch_scalar_wps,
                            "limit_over_batch": self.limit_wps / self.batch_wps,
                            "scalar_limit_over_batch": self.limit_scalar_wps / self.batch_wps},
                 "cpu": self.cpu}
@@ -124,13 +132,16 @@ def run_bench(model: Model, controller, wingbeats: int = 200, flights: int = 128
     X1 = x0[None, :]
     XB = np.tile(x0, (flights, 1))
 
-    def fly(X, n, parallel):
-        return simulate_batch(model, X, controller=controller, n_wingbeats=n, parallel=parallel)
+    def fly(X, n, parallel, lanes=False):
+        return simulate_batch(model, X, controller=controller, n_wingbeats=n, parallel=parallel,
+                              lanes=lanes)
 
     fly(X1, 1, False)  # compile
     fly(XB[:2], 1, True)
+    fly(XB[:2], 1, True, lanes=True)
     t1 = _timed(lambda: fly(X1, wingbeats, False), min_seconds)
-    tb = _timed(lambda: fly(XB, wingbeats, True), min_seconds)
+    tb = _timed(lambda: fly(XB, wingbeats, True, lanes=True), min_seconds)
+    ts = _timed(lambda: fly(XB, wingbeats, True), min_seconds)
     u = controller.trim_params
     n = model.numerics.steps_per_wingbeat
 
@@ -148,4 +159,5 @@ def run_bench(model: Model, controller, wingbeats: int = 200, flights: int = 128
                        batch_flights=flights, threads=threads,
                        reference_wps=reference_wingbeats / tr, steps_per_wingbeat=n,
                        span_stations=model.numerics.span_stations, flops_per_wingbeat=fpw,
-                       limit_wps=simd / fpw, limit_scalar_wps=scalar / fpw, cpu=cpu)
+                       limit_wps=simd / fpw, limit_scalar_wps=scalar / fpw, cpu=cpu,
+                       batch_scalar_wps=flights * wingbeats / ts)

@@ -162,8 +162,9 @@ def run_flights(spec_json: str, idx: list[int]) -> list[list]:
     if spec.sensed:
         tab, status_detail = _sensed_table(spec, ctl, model, X0, P, winds, imps, idx)
     else:
+        # lanes=True: the lane kernel for every part size, so no result depends on the chunking
         res = simulate_batch(model, X0, controller=ctl, n_wingbeats=spec.wingbeats, packed=P,
-                             wind=winds, impulses=imps)
+                             wind=winds, impulses=imps, lanes=True)
         tab = recovery_table(res.states, np.array([s.ok for s in res.status]))
         status_detail = res.status_detail
     att0 = np.degrees(euler_from_quat(X0[:, QUAT]))

@@ -37,6 +37,7 @@ from mfi.sim.kernel import (
     wingbeat_kernel_extended,
 )
 from mfi.sim.record import BatchRecord, FlightRecord, Samples
+from mfi.sim.lanes import lane_work, lanes_eligible, lanes_part
 from mfi.sim.status import FlightStatus, envelope_code, params_valid
 from mfi.slots import I_HINGE, N_STATE, POS
 
@@ -448,7 +449,8 @@ def _rate(sensor) -> float:
 def simulate_batch(model: Model, X0: np.ndarray, schedule: np.ndarray | None = None, *,
                    controller=None, n_wingbeats: int | None = None,
                    packed: np.ndarray | None = None, wind=None, impulses=None,
-                   parallel: bool = True, part_wingbeats: int | None = None) -> BatchRecord:
+                   parallel: bool = True, part_wingbeats: int | None = None,
+                   lanes: bool = True) -> BatchRecord:
     """Fly ``B`` flights in parallel over the cores.
 
     Parameters
@@ -477,6 +479,13 @@ def simulate_batch(model: Model, X0: np.ndarray, schedule: np.ndarray | None = N
     """
     if part_wingbeats is not None:
         _check_part(part_wingbeats)
+    lanes : bool
+        True (default): fly the lane-vectorised kernel (:mod:`mfi.sim.lanes`, about 8 times
+        faster) wherever it applies (:func:`mfi.sim.lanes.lanes_eligible`); its flights equal
+        the scalar batch kernel's to rounding (about 1e-14 relative), not bit for bit, and do
+        not depend on the other flights of the call, the group or part sizes or the threads.
+        False: the scalar batch kernel :func:`mfi.sim.kernel.batch_part`, whose flights equal
+        :func:`simulate`'s bit for bit.
     X0 = np.ascontiguousarray(X0, dtype=float)
     if X0.ndim != 2 or X0.shape[1] != STATE_SIZE or X0.shape[0] < 1:
         raise MfiInputError(f"simulate_batch needs X0 of shape (B, 13), B >= 1, got {X0.shape}")
@@ -517,13 +526,15 @@ def simulate_batch(model: Model, X0: np.ndarray, schedule: np.ndarray | None = N
         # slices along the flight axis are contiguous views, written in place
         for g in range(0, B, group):
             s = slice(g, min(B, g + group))
+    part_kernel = _batch_kernel(P, lanes, min(B, group), c0.shape[1],
+                                model.numerics.steps_per_wingbeat)
             j = 0
             # in parts, so that an interrupt is raised between them (see simulate)
             while j < N and np.any((code[s] == 0) & (done[s] == j)):
                 j1 = min(N, j + part)
-                batch_part(P[s], model.span, model.numerics.steps_per_wingbeat, laws[0].kind,
-                           cdata[s], c0[s], wt0, wdt, v_w, index[s], imp[s], cursor[s], j, j1,
-                           X[s], U[s], W[s], T[s], done[s], code[s], H[s])
+                part_kernel(P[s], model.span, model.numerics.steps_per_wingbeat, laws[0].kind,
+                            cdata[s], c0[s], wt0, wdt, v_w, index[s], imp[s], cursor[s], j, j1,
+                            X[s], U[s], W[s], T[s], done[s], code[s], H[s])
                 j = j1
     finally:
         numba.set_num_threads(threads)
@@ -544,6 +555,16 @@ def _batch_controllers(B, schedule, controller, n_wingbeats) -> tuple[list, int]
         ctl, N = _controller(None, controller, n_wingbeats)
         return [ctl] * B, N
     U = np.asarray(schedule, dtype=float)
+def _batch_kernel(P: np.ndarray, lanes: bool, flights: int, memory: int, steps: int):
+    """The part kernel of a batch: :func:`mfi.sim.lanes.lanes_part` with its work arrays for up
+    to ``flights`` flights at a time (``steps`` RK4 steps per wingbeat), where ``lanes`` and
+    :func:`~mfi.sim.lanes.lanes_eligible` allow, else :func:`mfi.sim.kernel.batch_part`."""
+    if not (lanes and lanes_eligible(P)):
+        return batch_part
+    work = lane_work(flights, memory, steps)
+    return lambda *args: lanes_part(*args[:-1], *work)  # the hinge buffer H: none here
+
+
     if U.ndim != 3 or U.shape[0] != B or U.shape[2] != 4:
         raise MfiInputError(f"simulate_batch needs a schedule of shape ({B}, N, 4), got "
                             f"{U.shape}")
