@@ -250,6 +250,13 @@ def test_bench_json_contract(capsys):
         assert obj[k]["wingbeats_per_s"] > 0
     # the compiled kernel is far faster than the plain numpy path, even in a tiny run
     assert obj["single"]["wingbeats_per_s"] > 20 * obj["reference"]["wingbeats_per_s"]
+    # the previous batch kernel, the vector environment (gymnasium is in the test extra) and
+    # the start-up of a fresh process, each measured
+    assert obj["batch_scalar"]["wingbeats_per_s"] > 0
+    assert obj["vector_env"]["envs"] == 64
+    assert obj["vector_env"]["wingbeats_per_s"] > 0 and obj["vector_env"][
+        "scalar_wingbeats_per_s"] > 0
+    assert 0 < obj["startup"]["hover_10_wingbeats_s"] < 120
 
 
 def test_montecarlo_json_and_files(capsys, tmp_path):

@@ -110,9 +110,12 @@ def test_truncated_at_the_time_limit_only():
     assert info["status"] is FlightStatus.OK and info["wingbeat"] == 3
 
 
-def test_vector_env_equals_single_envs_across_autoreset():
+@pytest.mark.parametrize("lanes", [False, True])
+def test_vector_env_equals_single_envs_across_autoreset(lanes):
+    """The scalar kernel (lanes=False) gives the single environments' bits; the lane kernel,
+    the default, the same actions, rewards' terms and ends, the states to rounding."""
     N, seed, kw = 3, 40, {"max_wingbeats": 4}
-    vec = HoverVectorEnv(num_envs=N, **kw)
+    vec = HoverVectorEnv(num_envs=N, lanes=lanes, **kw)
     singles = [HoverEnv(**kw) for _ in range(N)]
     X0 = np.array([hover_state(position_m=(0.999, 0.0, 0.0), velocity_mps=(5.0, 0, 0)),
                    hover_state(position_m=(0.01, 0.0, 0.0)),
@@ -135,9 +138,16 @@ def test_vector_env_equals_single_envs_across_autoreset():
             else:
                 o, r, te, tr, inf = env.step(A[i])
                 assert np.array_equal(info["params"][i], inf["params"])
-            assert np.array_equal(obs[i], o), i
-            assert rew[i] == r and term[i] == te and trunc[i] == tr
-            assert np.array_equal(info["state"][i], inf["state"])
+            assert term[i] == te and trunc[i] == tr
+            if lanes:
+                np.testing.assert_allclose(obs[i], o, rtol=1e-6, atol=1e-9)  # float32
+                assert rew[i] == pytest.approx(r, rel=1e-12, abs=1e-12)
+                np.testing.assert_allclose(info["state"][i], inf["state"], rtol=1e-11,
+                                           atol=1e-14)
+            else:
+                assert np.array_equal(obs[i], o), i
+                assert rew[i] == r
+                assert np.array_equal(info["state"][i], inf["state"])
             assert info["status"][i] == inf["status"] and info["wingbeat"][i] == inf["wingbeat"]
             ended[i] = te or tr
     assert resets >= 5
@@ -214,7 +224,7 @@ def test_vector_env_equals_gymnasiums_sync_vector_env():
     kw = {"max_wingbeats": 3}
     sync = gymnasium.make_vec("mfi/Hover-v0", num_envs=2, vectorization_mode="sync", **kw)
     vec = gymnasium.make_vec("mfi/Hover-v0", num_envs=2, vectorization_mode="vector_entry_point",
-                             **kw)
+                             lanes=False, **kw)
     assert np.array_equal(sync.reset(seed=5)[0], vec.reset(seed=5)[0])
     rng = np.random.default_rng(2)
     for _ in range(8):

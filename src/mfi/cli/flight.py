@@ -276,8 +276,8 @@ def bench(preset: PresetOpt = "mfi",
                                    "controller): stroke (default), antisymmetric, paper, "
                                    "fourier or paper-liftmax.")] = None,
           as_json: JsonOpt = False) -> None:
-    """Wingbeats per second of the lqr controller: one flight, a batch on all cores, the
-    plain numpy reference."""
+    """Wingbeats per second of the lqr controller: one flight, a batch on all cores (and on
+    the previous kernel), the plain numpy reference, the vector environment; the start-up."""
     from mfi.controllers import build_controller  # lazy: start-up time
     from mfi.experiments.bench import MEASUREMENTS, run_bench  # lazy: start-up time
 
@@ -288,7 +288,8 @@ def bench(preset: PresetOpt = "mfi",
     check_flights(wingbeats, 1, cores=1)  # the single flight
     check_flights(wingbeats, flights, options=both)  # the batch, all in memory at once
     ctl, m, _ = build_controller("lqr", _model(preset), kinematics=kinematics)
-    res = run_bench(m, ctl, wingbeats=wingbeats, flights=flights, min_seconds=seconds)
+    res = run_bench(m, ctl, wingbeats=wingbeats, flights=flights, min_seconds=seconds,
+                    preset=str(preset))
     obj = res.to_json()
     r = obj["ratios"]
     _emit(obj, as_json, [
@@ -301,6 +302,9 @@ def bench(preset: PresetOpt = "mfi",
         f"{r['batch_over_batch_scalar']:.2f}x)",
         f"numpy reference         : {res.reference_wps:10.2f} wingbeats/s (single is "
         f"{r['single_over_reference']:.0f}x)",
+        f"vector env, {res.vector_envs} envs     : {res.vector_env_wps:10.0f} wingbeats/s "
+        f"(scalar kernel {res.vector_env_scalar_wps:.0f})",
+        f"start-up, hover 10 wb   : {res.startup_s:10.2f} s (fresh process)",
         f"arithmetic limit        : {res.limit_wps:10.0f} wingbeats/s SIMD, "
         f"{res.limit_scalar_wps:.0f} scalar (batch is {r['limit_over_batch']:.1f}x and "
         f"{r['scalar_limit_over_batch']:.1f}x below)"])

@@ -27,8 +27,8 @@ from mfi.sim.kernel import wingbeat_kernel
 from mfi.sim.status import FlightStatus, envelope_code, params_valid
 from mfi.slots import N_STATE
 
-__all__ = ["step_flight", "hover_reward", "batch_step", "single_step", "REWARD_WEIGHTS",
-           "REWARD_SCALES"]
+__all__ = ["step_flight", "hover_reward", "batch_step", "batch_outcome", "single_step",
+           "REWARD_WEIGHTS", "REWARD_SCALES"]
 
 _INVALID = int(FlightStatus.INVALID_PARAMS)
 # Reward weights (assumed: position first, as the recovery criterion; they sum to 1 without the
@@ -113,6 +113,28 @@ def batch_step(X, A, active, lo, hi, P, span, n, T, trim, penalty, X_out, U, W, 
         xt = np.empty(N_STATE)
         c = step_flight(X[b], A[b], lo, hi, P[b], span, n, T[b], X_out[b], U[b], W[b],
                         scratch, k, xt)
+        state_error(X_out[b], trim, E[b])
+        code[b] = c
+        reward[b] = hover_reward(E[b], c, penalty)
+
+
+@njit(cache=True)
+def batch_outcome(X, active, Xf, Wf, Uf, status, trim, penalty, X_out, U, W, E, code, reward):
+    """:func:`batch_step`'s outputs from a wingbeat the lane kernel flew
+    (:func:`mfi.sim.lanes.lanes_part` from ``X`` (B, 13) into ``Xf`` (B, 2, 13), ``Wf`` (B, 1,
+    6), ``Uf`` (B, 1, 4) and ``status`` (B,)): the step's convention (the last good state and a
+    zero wrench where the wingbeat ended the flight), its error and reward.  Serial: the work is
+    small beside a parallel launch."""
+    for b in range(X.shape[0]):
+        if not active[b]:
+            continue
+        c = status[b]
+        for i in range(4):
+            U[b, i] = Uf[b, 0, i]
+        for i in range(N_STATE):
+            X_out[b, i] = Xf[b, 1, i] if c == 0 else X[b, i]
+        for i in range(6):
+            W[b, i] = Wf[b, 0, i] if c == 0 else 0.0
         state_error(X_out[b], trim, E[b])
         code[b] = c
         reward[b] = hover_reward(E[b], c, penalty)

@@ -20,7 +20,9 @@ from gymnasium.vector.utils import batch_space
 
 from mfi.body import STATE_SIZE
 from mfi.control.errors import ERROR_SIZE, state_error
-from mfi.envs.kernel import batch_step
+from mfi.control.laws import COMPILED_LAWS
+from mfi.control.schedule import LAYOUT as SCHEDULE_LAYOUT
+from mfi.envs.kernel import batch_outcome, batch_step
 from mfi.envs.task import (
     config_from_kwargs,
     draw_start,
@@ -29,16 +31,29 @@ from mfi.envs.task import (
     observation_bounds,
 )
 from mfi.errors import MfiInputError
+from mfi.sim.lanes import lane_work, lanes_eligible, lanes_part
 
 __all__ = ["HoverVectorEnv"]
 
+#: The one-row schedule a lane step flies: the law's code, and its rows at offset 0.
+SCHEDULE_CODE = COMPILED_LAWS.code("schedule")
+assert SCHEDULE_LAYOUT.at.ROWS == 0
+
 
 class HoverVectorEnv(VectorEnv):
-    """``num_envs`` flights; the other keyword arguments are those of :class:`HoverEnv`."""
+    """``num_envs`` flights; the other keyword arguments are those of :class:`HoverEnv`.
+
+    ``lanes`` (default True): step the flights with the lane-vectorised batch kernel
+    (:mod:`mfi.sim.lanes`) where the model allows it, several times faster; a flight then
+    equals the :class:`HoverEnv` of the same seed to rounding (about 1e-14 relative in the
+    state), with the same actions, terminations and truncations.  False: the scalar kernel,
+    the same bits as :class:`HoverEnv`.
+    """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs):
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, lanes: bool = True,
+                 **kwargs):
         if not (isinstance(num_envs, int | np.integer) and num_envs >= 1):
             raise MfiInputError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         self.num_envs = int(num_envs)
@@ -62,6 +77,7 @@ class HoverVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator | None] = [None] * N
         self._autoreset = np.zeros(N, dtype=bool)
         self._started = False
+        self._lanes = _LaneStep(N, self._n) if lanes and lanes_eligible(self._P) else None
 
     def reset(self, *, seed: int | list | None = None, options: dict | None = None):
         """Reset all flights (or those of ``options["reset_mask"]``); ``seed`` int: ``seed + i``.
@@ -106,9 +122,12 @@ class HoverVectorEnv(VectorEnv):
             raise gym.error.ResetNeeded("call reset() before step()")
         A = np.ascontiguousarray(actions, dtype=float).reshape(self.num_envs, 4)
         active = ~self._autoreset
-        batch_step(self._X, A, active, self.task.lo, self.task.hi, self._P, self._span,
-                   self._n, self._T, self.task.trim_state, self.config.termination_penalty,
-                   self._X_next, self._U, self._W, self._E, self._code, self._reward)
+        if self._lanes is None:
+            batch_step(self._X, A, active, self.task.lo, self.task.hi, self._P, self._span,
+                       self._n, self._T, self.task.trim_state, self.config.termination_penalty,
+                       self._X_next, self._U, self._W, self._E, self._code, self._reward)
+        else:
+            self._lanes.step(self, A, active)
         terminated = active & (self._code != 0)
         flown = active & ~terminated
         self._X[active] = self._X_next[active]
@@ -135,3 +154,33 @@ class HoverVectorEnv(VectorEnv):
             out["params"] = np.where(stepped[:, None], self._U, 0.0)
             out["_params"] = stepped.copy()
         return out
+
+
+class _LaneStep:
+    """One wingbeat of the active flights on :func:`mfi.sim.lanes.lanes_part`: the action's
+    parameters (as :func:`mfi.envs.kernel.step_flight` maps them) flown as a one-row schedule,
+    in still air; buffers and work arrays allocated once."""
+
+    def __init__(self, N: int, n: int):
+        self.X = np.zeros((N, 2, STATE_SIZE))
+        self.U, self.W, self.T = np.zeros((N, 1, 4)), np.zeros((N, 1, 6)), np.zeros((N, 2))
+        self.cdata, self.c = np.zeros((N, 4)), np.zeros((N, 1))
+        self.done, self.status = np.zeros(N, dtype=np.int64), np.zeros(N, dtype=np.int64)
+        self.still = (np.zeros(1), np.ones(1), np.zeros((1, 0, 3)), np.zeros(N, np.int64))
+        self.imp, self.i_imp = np.zeros((N, 0, 7)), np.zeros(N, dtype=np.int64)
+        self.work = lane_work(N, 1, n)
+
+    def step(self, env: HoverVectorEnv, A: np.ndarray, active: np.ndarray) -> None:
+        lo, hi = env.task.lo, env.task.hi
+        self.cdata[:] = lo + 0.5 * (np.clip(A, -1.0, 1.0) + 1.0) * (hi - lo)
+        self.c[:] = 0.0
+        self.X[:, 0], self.T[:, 0] = env._X, env._T
+        self.done[:] = 0
+        self.status[:] = np.where(active, 0, 1)  # a flight not stepped is skipped
+        self.i_imp[:] = 0
+        lanes_part(env._P, env._span, env._n, SCHEDULE_CODE, self.cdata, self.c, *self.still,
+                   self.imp, self.i_imp, 0, 1, self.X, self.U, self.W, self.T, self.done,
+                   self.status, *self.work)
+        batch_outcome(env._X, active, self.X, self.W, self.U, self.status, env.task.trim_state,
+                      env.config.termination_penalty, env._X_next, env._U, env._W, env._E,
+                      env._code, env._reward)

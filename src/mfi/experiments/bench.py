@@ -9,6 +9,11 @@ Measured in one run, on the paper's hover scenario under the LQR controller:
   thread, :func:`mfi.sim.kernel.batch_part`), for the ratio of the two in one run;
 * ``reference``: the plain-numpy reference path (:mod:`mfi.aero.reference`) of the same
   equations, same steps and span stations, open loop at the trim parameters;
+* ``vector_env``: 64 Gymnasium environments (:class:`mfi.envs.HoverVectorEnv`) stepped at
+  the trim parameters, on the lane kernel and on the scalar kernel (needs ``mfi[gym]``; NaN
+  without it);
+* ``startup``: the wall time of ``mfi hover --wingbeats 10`` in a fresh process (the
+  imports, the controller, a 10-wingbeat flight, its files and figure), best of three;
 * ``limit``: an estimate of the machine's arithmetic limit, the flops of one wingbeat (counted
   from the kernel's arithmetic, transcendental functions as 20 flops each) against the peak
   double-precision rate of the cores (clock x FMA units x SIMD lanes x 2), and the same for
@@ -19,22 +24,30 @@ from __future__ import annotations
 
 import os
 import re
+import subprocess
+import sys
+import tempfile
 import time
 from dataclasses import dataclass
+from functools import partial
 
 import numba
 import numpy as np
 
 from mfi.aero.reference import wingbeat_reference
 from mfi.body import hover_state
+from mfi.errors import MfiInputError
 from mfi.model import Model
 from mfi.sim import simulate_batch
 
 __all__ = ["BenchResult", "run_bench", "flops_per_wingbeat", "peak_flops", "MEASUREMENTS"]
 
-#: Timed measurements of a bench (single, batch, batch_scalar, reference), each for at least
-#: ``min_seconds``.
-MEASUREMENTS = 4
+#: Timed measurements of a bench (single, batch, batch_scalar, reference, the vector
+#: environment twice), each for at least ``min_seconds``; the start-up runs come on top.
+MEASUREMENTS = 6
+#: Environments of the vector-environment measurement, and the start-up runs.
+VECTOR_ENVS = 64
+STARTUP_RUNS = 3
 
 # Flops of one blade element per RK4 stage and of the per-wing and per-stage overheads,
 # counted from mfi/aero/kernels.py and mfi/body.py (transcendentals as 20 flops each).
@@ -92,6 +105,10 @@ class BenchResult:
     limit_scalar_wps: float
     cpu: str
     batch_scalar_wps: float = float("nan")
+    vector_env_wps: float = float("nan")
+    vector_env_scalar_wps: float = float("nan")
+    vector_envs: int = VECTOR_ENVS
+    startup_s: float = float("nan")
 
     def to_json(self) -> dict:
         return {"single": {"wingbeats_per_s": self.single_wps},
@@ -100,6 +117,9 @@ class BenchResult:
                 "batch_scalar": {"flights": self.batch_flights, "threads": self.threads,
                                  "wingbeats_per_s": self.batch_scalar_wps},
                 "reference": {"wingbeats_per_s": self.reference_wps},
+                "vector_env": {"envs": self.vector_envs, "wingbeats_per_s": self.vector_env_wps,
+                               "scalar_wingbeats_per_s": self.vector_env_scalar_wps},
+                "startup": {"hover_10_wingbeats_s": self.startup_s},
                 "steps_per_wingbeat": self.steps_per_wingbeat,
                 "span_stations": self.span_stations,
                 "limit_wingbeats_per_s": self.limit_wps,
@@ -108,6 +128,7 @@ class BenchResult:
                 "ratios": {"single_over_reference": self.single_wps / self.reference_wps,
                            "batch_over_single": self.batch_wps / self.single_wps,
                            "batch_over_batch_scalar": self.batch_wps / self.batch_scalar_wps,
+                           "vector_env_over_batch": self.vector_env_wps / self.batch_wps,
                            "limit_over_batch": self.limit_wps / self.batch_wps,
                            "scalar_limit_over_batch": self.limit_scalar_wps / self.batch_wps},
                 "cpu": self.cpu}
@@ -125,8 +146,10 @@ def _timed(fn, min_seconds: float) -> float:
 
 
 def run_bench(model: Model, controller, wingbeats: int = 200, flights: int = 128,
-              reference_wingbeats: int = 2, min_seconds: float = 2.0) -> BenchResult:
-    """Measure the three throughputs (see module docstring); compilation is excluded."""
+              reference_wingbeats: int = 2, min_seconds: float = 2.0,
+              preset: str = "mfi") -> BenchResult:
+    """Measure the throughputs and the start-up (see module docstring); compilation is
+    excluded.  ``preset`` is the name or path the model came from (the start-up run)."""
 
     x0 = hover_state(np.array([15.0, 40.0, -20.0]) * 1e-3, np.radians([30.0, -45.0, 60.0]))
     X1 = x0[None, :]
@@ -151,6 +174,7 @@ def run_bench(model: Model, controller, wingbeats: int = 200, flights: int = 128
             x, _ = wingbeat_reference(x, u, model.packed, model.span, n)
 
     tr = _timed(ref, min_seconds)
+    venv = _vector_env_wps(preset, model.kinematics, min_seconds)
     threads = numba.get_num_threads()
     cores = min(threads, os.cpu_count() or 1)
     fpw = flops_per_wingbeat(model)
@@ -160,4 +184,51 @@ def run_bench(model: Model, controller, wingbeats: int = 200, flights: int = 128
                        reference_wps=reference_wingbeats / tr, steps_per_wingbeat=n,
                        span_stations=model.numerics.span_stations, flops_per_wingbeat=fpw,
                        limit_wps=simd / fpw, limit_scalar_wps=scalar / fpw, cpu=cpu,
-                       batch_scalar_wps=flights * wingbeats / ts)
+                       batch_scalar_wps=flights * wingbeats / ts, vector_env_wps=venv[0],
+                       vector_env_scalar_wps=venv[1], startup_s=startup_seconds(preset))
+
+
+def _vector_env_wps(preset: str, kinematics: str, min_seconds: float) -> tuple[float, float]:
+    """Wingbeats per second of :data:`VECTOR_ENVS` environments of ``preset`` and the family
+    ``kinematics`` stepped at the middle of the action box, on the lane kernel and on the
+    scalar one; NaN without gymnasium or for a preset the environments refuse (a hinge)."""
+    try:
+        from mfi.envs import HoverVectorEnv  # lazy: optional dependency (gymnasium)
+    except ImportError:
+        return float("nan"), float("nan")
+    out = []
+    for lanes in (True, False):
+        try:
+            env = HoverVectorEnv(num_envs=VECTOR_ENVS, lanes=lanes, max_wingbeats=10**9,
+                                 preset=str(preset), kinematics=kinematics)
+        except MfiInputError:
+            return float("nan"), float("nan")
+        env.reset(seed=0)
+        out.append(VECTOR_ENVS * _ENV_STEPS / _timed(partial(_steps, env), min_seconds))
+    return out[0], out[1]
+
+
+_ENV_STEPS = 20  # steps of the vector environment per timed call
+
+
+def _steps(env) -> None:
+    A = np.zeros((VECTOR_ENVS, 4))
+    for _ in range(_ENV_STEPS):
+        env.step(A)
+
+
+def startup_seconds(preset: str = "mfi", runs: int = STARTUP_RUNS) -> float:
+    """Best wall time [s] of ``mfi hover --preset PRESET --wingbeats 10`` in a fresh process,
+    over ``runs`` (NaN where that command fails, e.g. a preset its default family cannot
+    fly)."""
+    best = float("inf")
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(runs):
+            t = time.perf_counter()
+            done = subprocess.run([sys.executable, "-m", "mfi.cli", "hover", "--preset",
+                                   str(preset), "--wingbeats", "10", "--out",
+                                   os.path.join(tmp, str(i))], capture_output=True)
+            if done.returncode != 0:
+                return float("nan")
+            best = min(best, time.perf_counter() - t)
+    return best
