@@ -30,19 +30,27 @@ def lqr(model):
     return ctl, m
 
 
-def test_batch_and_single_kernels_match_reference_closed_loop(lqr):
+@pytest.mark.parametrize("lanes", [False, True])
+def test_batch_and_single_kernels_match_reference_closed_loop(lqr, lanes):
+    """The scalar batch is the single flight bit for bit; the lane kernel (the default) to
+    rounding; both fly the reference path's flight."""
     ctl, m = lqr
     m = replace(m, numerics=Numerics(steps_per_wingbeat=16, span_stations=8))
     spec = MonteCarloSpec(**SPEC)
     draws = [draw_flight(spec, i) for i in range(3)]
     X0 = np.array([d[0] for d in draws])
     P = m.perturbed_packed(np.array([d[1] for d in draws]), np.array([d[2] for d in draws]))
-    batch = simulate_batch(m, X0, controller=ctl, n_wingbeats=4, packed=P)
-    serial = simulate_batch(m, X0, controller=ctl, n_wingbeats=4, packed=P, parallel=False)
+    batch = simulate_batch(m, X0, controller=ctl, n_wingbeats=4, packed=P, lanes=lanes)
+    serial = simulate_batch(m, X0, controller=ctl, n_wingbeats=4, packed=P, parallel=False,
+                            lanes=lanes)
     np.testing.assert_array_equal(batch.states, serial.states)
     for b in range(3):
         rec = simulate(m, X0[b], controller=ctl, n_wingbeats=4, packed=P[b])
-        np.testing.assert_array_equal(rec.states, batch.states[b])
+        if lanes:
+            scale = np.abs(rec.states).max(axis=0)
+            assert np.all(np.abs(rec.states - batch.states[b]) <= 1e-11 * scale)
+        else:
+            np.testing.assert_array_equal(rec.states, batch.states[b])
         # the reference path, fed the batch's parameters, flies the same flight
         x = X0[b]
         for k in range(4):

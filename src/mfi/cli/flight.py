@@ -288,8 +288,14 @@ def bench(preset: PresetOpt = "mfi",
     check_flights(wingbeats, 1, cores=1)  # the single flight
     check_flights(wingbeats, flights, options=both)  # the batch, all in memory at once
     ctl, m, _ = build_controller("lqr", _model(preset), kinematics=kinematics)
+    try:
+        from mfi.envs.vector import step_rates  # lazy: optional dependency (gymnasium)
+    except ImportError:
+        step_rates = None
+    venv = None if step_rates is None else (
+        lambda envs, s: step_rates(envs, s, preset=str(preset), kinematics=m.kinematics))
     res = run_bench(m, ctl, wingbeats=wingbeats, flights=flights, min_seconds=seconds,
-                    preset=str(preset))
+                    preset=str(preset), vector_env=venv)
     obj = res.to_json()
     r = obj["ratios"]
     _emit(obj, as_json, [

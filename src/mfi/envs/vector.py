@@ -12,6 +12,8 @@ with Gymnasium's ``_key`` masks; ``status`` holds :class:`~mfi.sim.status.Flight
 
 from __future__ import annotations
 
+import time
+
 import gymnasium as gym
 import numpy as np
 from gymnasium.utils import seeding
@@ -29,11 +31,12 @@ from mfi.envs.task import (
     hover_task,
     observation,
     observation_bounds,
+    params_to_action,
 )
 from mfi.errors import MfiInputError
 from mfi.sim.lanes import lane_work, lanes_eligible, lanes_part
 
-__all__ = ["HoverVectorEnv"]
+__all__ = ["HoverVectorEnv", "step_rates"]
 
 #: The one-row schedule a lane step flies: the law's code, and its rows at offset 0.
 SCHEDULE_CODE = COMPILED_LAWS.code("schedule")
@@ -184,3 +187,34 @@ class _LaneStep:
         batch_outcome(env._X, active, self.X, self.W, self.U, self.status, env.task.trim_state,
                       env.config.termination_penalty, env._X_next, env._U, env._W, env._E,
                       env._code, env._reward)
+
+
+def step_rates(num_envs: int, min_seconds: float, steps: int = 20,
+               **config) -> tuple[float, float]:
+    """Wingbeats per second of ``num_envs`` environments (``config``: the options of
+    ``mfi/Hover-v0``) started on the trim orbit and stepped at the trim parameters, on the
+    lane kernel and on the scalar one: the best of repeated runs of ``steps`` steps lasting
+    ``min_seconds`` in all (compilation excluded), counting the wingbeats flown (an autoreset
+    step flies none).  NaN for a model the environments refuse (a hinge)."""
+    out = []
+    for lanes in (True, False):
+        try:
+            env = HoverVectorEnv(num_envs=num_envs, lanes=lanes, max_wingbeats=10**9, **config)
+        except MfiInputError:
+            return float("nan"), float("nan")
+        task = env.task
+        A = np.tile(params_to_action(task.controller.trim_params, task.lo, task.hi),
+                    (num_envs, 1))
+        env.reset(seed=0, options={"state": np.tile(task.trim_state, (num_envs, 1))})
+        env.step(A)  # compile
+        best, total = 0.0, 0.0
+        while total < min_seconds:
+            flown = 0
+            t = time.perf_counter()
+            for _ in range(steps):
+                flown += int(np.count_nonzero(~env._autoreset))  # a reset step flies nothing
+                env.step(A)
+            dt = time.perf_counter() - t
+            best, total = max(best, flown / dt), total + dt
+        out.append(best)
+    return out[0], out[1]

@@ -10,8 +10,8 @@ Measured in one run, on the paper's hover scenario under the LQR controller:
 * ``reference``: the plain-numpy reference path (:mod:`mfi.aero.reference`) of the same
   equations, same steps and span stations, open loop at the trim parameters;
 * ``vector_env``: 64 Gymnasium environments (:class:`mfi.envs.HoverVectorEnv`) stepped at
-  the trim parameters, on the lane kernel and on the scalar kernel (needs ``mfi[gym]``; NaN
-  without it);
+  the middle of the action box, on the lane kernel and on the scalar kernel
+  (:func:`mfi.envs.vector.step_rates`, handed in by the caller; NaN without ``mfi[gym]``);
 * ``startup``: the wall time of ``mfi hover --wingbeats 10`` in a fresh process (the
   imports, the controller, a 10-wingbeat flight, its files and figure), best of three;
 * ``limit``: an estimate of the machine's arithmetic limit, the flops of one wingbeat (counted
@@ -29,14 +29,12 @@ import sys
 import tempfile
 import time
 from dataclasses import dataclass
-from functools import partial
 
 import numba
 import numpy as np
 
 from mfi.aero.reference import wingbeat_reference
 from mfi.body import hover_state
-from mfi.errors import MfiInputError
 from mfi.model import Model
 from mfi.sim import simulate_batch
 
@@ -147,9 +145,12 @@ def _timed(fn, min_seconds: float) -> float:
 
 def run_bench(model: Model, controller, wingbeats: int = 200, flights: int = 128,
               reference_wingbeats: int = 2, min_seconds: float = 2.0,
-              preset: str = "mfi") -> BenchResult:
+              preset: str = "mfi", vector_env=None) -> BenchResult:
     """Measure the throughputs and the start-up (see module docstring); compilation is
-    excluded.  ``preset`` is the name or path the model came from (the start-up run)."""
+    excluded.  ``preset`` is the name or path the model came from (the start-up run);
+    ``vector_env(envs, min_seconds) -> (lanes, scalar)`` measures the vector environment's
+    wingbeats per second (:func:`mfi.envs.vector.step_rates`; the front ends lie above this
+    floor, so the caller hands it in), NaN without it."""
 
     x0 = hover_state(np.array([15.0, 40.0, -20.0]) * 1e-3, np.radians([30.0, -45.0, 60.0]))
     X1 = x0[None, :]
@@ -174,7 +175,8 @@ def run_bench(model: Model, controller, wingbeats: int = 200, flights: int = 128
             x, _ = wingbeat_reference(x, u, model.packed, model.span, n)
 
     tr = _timed(ref, min_seconds)
-    venv = _vector_env_wps(preset, model.kinematics, min_seconds)
+    nan = (float("nan"), float("nan"))
+    venv = nan if vector_env is None else vector_env(VECTOR_ENVS, min_seconds)
     threads = numba.get_num_threads()
     cores = min(threads, os.cpu_count() or 1)
     fpw = flops_per_wingbeat(model)
@@ -186,35 +188,6 @@ def run_bench(model: Model, controller, wingbeats: int = 200, flights: int = 128
                        limit_wps=simd / fpw, limit_scalar_wps=scalar / fpw, cpu=cpu,
                        batch_scalar_wps=flights * wingbeats / ts, vector_env_wps=venv[0],
                        vector_env_scalar_wps=venv[1], startup_s=startup_seconds(preset))
-
-
-def _vector_env_wps(preset: str, kinematics: str, min_seconds: float) -> tuple[float, float]:
-    """Wingbeats per second of :data:`VECTOR_ENVS` environments of ``preset`` and the family
-    ``kinematics`` stepped at the middle of the action box, on the lane kernel and on the
-    scalar one; NaN without gymnasium or for a preset the environments refuse (a hinge)."""
-    try:
-        from mfi.envs import HoverVectorEnv  # lazy: optional dependency (gymnasium)
-    except ImportError:
-        return float("nan"), float("nan")
-    out = []
-    for lanes in (True, False):
-        try:
-            env = HoverVectorEnv(num_envs=VECTOR_ENVS, lanes=lanes, max_wingbeats=10**9,
-                                 preset=str(preset), kinematics=kinematics)
-        except MfiInputError:
-            return float("nan"), float("nan")
-        env.reset(seed=0)
-        out.append(VECTOR_ENVS * _ENV_STEPS / _timed(partial(_steps, env), min_seconds))
-    return out[0], out[1]
-
-
-_ENV_STEPS = 20  # steps of the vector environment per timed call
-
-
-def _steps(env) -> None:
-    A = np.zeros((VECTOR_ENVS, 4))
-    for _ in range(_ENV_STEPS):
-        env.step(A)
 
 
 def startup_seconds(preset: str = "mfi", runs: int = STARTUP_RUNS) -> float:
