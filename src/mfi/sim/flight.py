@@ -36,8 +36,8 @@ from mfi.sim.kernel import (
     wingbeat_kernel,
     wingbeat_kernel_extended,
 )
-from mfi.sim.record import BatchRecord, FlightRecord, Samples
 from mfi.sim.lanes import lane_work, lanes_eligible, lanes_part
+from mfi.sim.record import BatchRecord, FlightRecord, Samples
 from mfi.sim.status import FlightStatus, envelope_code, params_valid
 from mfi.slots import I_HINGE, N_STATE, POS
 
@@ -472,13 +472,6 @@ def simulate_batch(model: Model, X0: np.ndarray, schedule: np.ndarray | None = N
     part_wingbeats : int, optional
         Wingbeats the compiled loop flies between two returns to Python, where an interrupt
         is heard (default: from :data:`PART_FLIGHT_WINGBEATS`); results do not depend on it.
-
-    Returns
-    -------
-    BatchRecord
-    """
-    if part_wingbeats is not None:
-        _check_part(part_wingbeats)
     lanes : bool
         True (default): fly the lane-vectorised kernel (:mod:`mfi.sim.lanes`, about 8 times
         faster) wherever it applies (:func:`mfi.sim.lanes.lanes_eligible`); its flights equal
@@ -486,6 +479,13 @@ def simulate_batch(model: Model, X0: np.ndarray, schedule: np.ndarray | None = N
         not depend on the other flights of the call, the group or part sizes or the threads.
         False: the scalar batch kernel :func:`mfi.sim.kernel.batch_part`, whose flights equal
         :func:`simulate`'s bit for bit.
+
+    Returns
+    -------
+    BatchRecord
+    """
+    if part_wingbeats is not None:
+        _check_part(part_wingbeats)
     X0 = np.ascontiguousarray(X0, dtype=float)
     if X0.ndim != 2 or X0.shape[1] != STATE_SIZE or X0.shape[0] < 1:
         raise MfiInputError(f"simulate_batch needs X0 of shape (B, 13), B >= 1, got {X0.shape}")
@@ -519,6 +519,8 @@ def simulate_batch(model: Model, X0: np.ndarray, schedule: np.ndarray | None = N
             else part_wingbeats)
     cursor = np.zeros(B, dtype=np.int64)
     wt0, wdt, v_w = tables
+    part_kernel = _batch_kernel(P, lanes, min(B, group), c0.shape[1],
+                                model.numerics.steps_per_wingbeat)
     numba.set_num_threads(used)
     try:
         batch_start(X0, X, T, done, code)
@@ -526,8 +528,6 @@ def simulate_batch(model: Model, X0: np.ndarray, schedule: np.ndarray | None = N
         # slices along the flight axis are contiguous views, written in place
         for g in range(0, B, group):
             s = slice(g, min(B, g + group))
-    part_kernel = _batch_kernel(P, lanes, min(B, group), c0.shape[1],
-                                model.numerics.steps_per_wingbeat)
             j = 0
             # in parts, so that an interrupt is raised between them (see simulate)
             while j < N and np.any((code[s] == 0) & (done[s] == j)):
@@ -548,13 +548,6 @@ def simulate_batch(model: Model, X0: np.ndarray, schedule: np.ndarray | None = N
                        hinge=H if H.shape[-1] else None)
 
 
-def _batch_controllers(B, schedule, controller, n_wingbeats) -> tuple[list, int]:
-    if (schedule is None) == (controller is None):
-        raise MfiInputError("give exactly one of schedule (open loop) or controller")
-    if schedule is None:
-        ctl, N = _controller(None, controller, n_wingbeats)
-        return [ctl] * B, N
-    U = np.asarray(schedule, dtype=float)
 def _batch_kernel(P: np.ndarray, lanes: bool, flights: int, memory: int, steps: int):
     """The part kernel of a batch: :func:`mfi.sim.lanes.lanes_part` with its work arrays for up
     to ``flights`` flights at a time (``steps`` RK4 steps per wingbeat), where ``lanes`` and
@@ -565,6 +558,13 @@ def _batch_kernel(P: np.ndarray, lanes: bool, flights: int, memory: int, steps: 
     return lambda *args: lanes_part(*args[:-1], *work)  # the hinge buffer H: none here
 
 
+def _batch_controllers(B, schedule, controller, n_wingbeats) -> tuple[list, int]:
+    if (schedule is None) == (controller is None):
+        raise MfiInputError("give exactly one of schedule (open loop) or controller")
+    if schedule is None:
+        ctl, N = _controller(None, controller, n_wingbeats)
+        return [ctl] * B, N
+    U = np.asarray(schedule, dtype=float)
     if U.ndim != 3 or U.shape[0] != B or U.shape[2] != 4:
         raise MfiInputError(f"simulate_batch needs a schedule of shape ({B}, N, 4), got "
                             f"{U.shape}")
