@@ -71,6 +71,10 @@ def _changes_kernel_hash(copy: Path, rel: str) -> bool:
     return changed
 
 
+#: the modules of the compiled sensed flight (issue 20 item 3): kernels, in the key
+_COMPILED_SENSING = {"sensing/compiled.py", "sensing/compiled_ekf.py", "sensing/sensed_flight.py"}
+
+
 def test_kernel_sources_are_what_compiled_code_reaches(tmp_path):
     copy = _copy(tmp_path)
     names = {p.relative_to(copy).as_posix() for p in codehash.kernel_sources(copy)}
@@ -82,13 +86,17 @@ def test_kernel_sources_are_what_compiled_code_reaches(tmp_path):
                 "experiments/bench.py", "plotting.py", "animation.py", "codehash.py",
                 "kernel_reach.py", "__init__.py"):
         assert rel not in names, rel
-    assert not any(n.startswith(("cli/", "sensing/", "experiments/")) for n in names), names
+    # the compiled sensed flight's modules hold kernels; the rest of sensing is Python only
+    assert _COMPILED_SENSING <= names
+    assert not any(n.startswith(("cli/", "sensing/", "experiments/"))
+                   for n in names - _COMPILED_SENSING), names
     assert len(names) < len(list(copy.rglob("*.py"))) // 2
 
 
 def test_kernel_hash_changes_with_what_kernels_reach_only(tmp_path):
     copy = _copy(tmp_path)
-    sensing = sorted(p.relative_to(copy).as_posix() for p in (copy / "sensing").glob("*.py"))
+    sensing = sorted(p.relative_to(copy).as_posix() for p in (copy / "sensing").glob("*.py")
+                     if p.relative_to(copy).as_posix() not in _COMPILED_SENSING)
     assert len(sensing) > 3
     for rel in ["morphology.py", "cli/flight.py", "plotting.py", *sensing]:
         assert not _changes_kernel_hash(copy, rel), rel

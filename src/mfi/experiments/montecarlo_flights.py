@@ -13,8 +13,9 @@ form of :class:`mfi.disturbances.spec.DisturbanceSpec`) is the same for every fl
 random parts, turbulence and rain, which flight ``i`` draws from ``default_rng([seed, i, 0])``
 and ``default_rng([seed, i, 1])``.  With a sensor suite (``sensors``, :mod:`mfi.sensing.suites`)
 the controller flies on the estimate; flight ``i``'s sensor ``k`` draws its noise from
-``default_rng([seed, i, 2, k])``, the flights run one at a time through the Python flight loop,
-and for a suite without absolute position ``recovered`` means the attitude-and-velocity
+``default_rng([seed, i, 2, k])``, the flights run as a compiled batch in still air (else, or
+for sensors without a compiled form, one at a time through :func:`mfi.sim.simulate`), and
+for a suite without absolute position ``recovered`` means the attitude-and-velocity
 criterion of :mod:`mfi.sensing.metrics`.  Draws added later come last, so the starts of earlier
 specs are unchanged.  The controller is always designed on the nominal model.  So a flight's
 result depends only on ``(seed, i)`` and the spec, never on chunking, thread count or which
@@ -48,6 +49,7 @@ from mfi.schema import (
     names,
 )
 from mfi.sensing.metrics import absolute_position, velocity_recovery_table
+from mfi.sensing.sensed_flight import sensed_batch
 from mfi.sensing.suites import sensing_setup
 from mfi.sim import simulate, simulate_batch
 from mfi.slots import N_STATE, OMEGA, POS, QUAT, VEL
@@ -104,7 +106,9 @@ def _sensing(sensors: str, estimator: str, controller: str, model, kinematics: s
 
 
 def _sensed_table(spec: MonteCarloSpec, ctl, model, X0, P, winds, imps, idx) -> tuple:
-    """Fly the flights ``idx`` one at a time on the suite's estimate (the Python loop); returns
+    """Fly the flights ``idx`` on the suite's estimate, in still air as one compiled batch
+    (:func:`mfi.sensing.sensed_flight.sensed_batch`) where the sensors and the estimator have
+    compiled forms, else one at a time through :func:`mfi.sim.simulate`; returns
     their recovery table (:func:`mfi.sensing.metrics.velocity_recovery_table` for a suite
     without absolute position, else :func:`mfi.experiments.hover.recovery_table`) and the
     status lines.  Flight ``i``'s sensor ``k`` draws from ``default_rng([seed, i, 2, k])``."""
@@ -113,7 +117,12 @@ def _sensed_table(spec: MonteCarloSpec, ctl, model, X0, P, winds, imps, idx) -> 
     N = spec.wingbeats
     X, T = np.zeros((len(idx), N + 1, N_STATE)), np.zeros((len(idx), N + 1))
     ok, detail = [], []
-    for j, i in enumerate(idx):
+    # in still air the flights fly as one compiled batch where the suite has a compiled form
+    batch = None if (winds is not None or imps is not None) else sensed_batch(
+        model, P, X0, ctl, N, sense.sensors, sense.estimator, [(spec.seed, i, 2) for i in idx])
+    if batch is not None:
+        X, T, ok, detail = batch.states, batch.t_s, list(batch.ok), list(batch.status_detail)
+    for j, i in enumerate(idx if batch is None else ()):
         w = winds[j] if isinstance(winds, list) else winds
         rec = simulate(model, X0[j], controller=ctl, n_wingbeats=N, packed=P[j], wind=w,
                        impulses=None if imps is None else imps[j], sensors=sense.sensors,

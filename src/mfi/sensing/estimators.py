@@ -200,6 +200,9 @@ def build_ekf(model, sensors, controller, **options):
     walk = max((float(getattr(c.sensor, "bias_walk_density", 0.0)) for c in chans
                 if c.kind == "body_rate"), default=0.0)
     options.setdefault("model", model)
+    # registers the compiled sensed flight with mfi.sim.simulate (docs/sensing.md)
+    import mfi.sensing.sensed_flight  # noqa: F401  # lazy: start-up time (numba kernels)
+
     return ExtendedKalmanFilter(process=proc, channels=chans, bias_walk=walk, **options)
 
 

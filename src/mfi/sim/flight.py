@@ -27,6 +27,7 @@ from mfi.disturbances.impacts import IMPULSE_COLUMNS, Impulse, pack_impulses
 from mfi.disturbances.wind import STILL_AIR, Wind, WindTable, sample_wind
 from mfi.errors import MfiInputError
 from mfi.model import I_MASS, N_PACKED, Model
+from mfi.sim import sensed
 from mfi.sim.kernel import (
     batch_part,
     batch_start,
@@ -243,6 +244,12 @@ def simulate(model: Model, x0: np.ndarray, schedule: np.ndarray | None = None, *
                                          table.dt_s, table.v_w, imp, i_imp, done,
                                          min(N, done + part_wingbeats), X, U, W, T, Xf, Wf, H)
         return _record(model, X, U, W, T, Xf, Wf, done, code, record_within, H)
+    if (sensors and law is not None and use_compiled and not _position_dependent(wind)
+            and not is_extended(P)):  # the compiled sensed flight, where it has one
+        rec = sensed.fly(model, P, x0, controller, N, _wind_table(wind, controller, model, N),
+                         imp, sensors, estimator, seed, record_within)
+        if rec is not None:
+            return rec
     return _fly_python(model, P, x0, controller, N, wind, imp, record_within, sensors,
                        estimator, seed)
 
