@@ -65,9 +65,9 @@ __all__ = ["MonteCarloSpec", "RunOptions", "draw_flight", "uniform_quaternion",
 _manifest, _sensing_summary = run_manifest, sensing_summary
 
 #: Wingbeats of work in one stored part of a run without sensors: about a second of the
-#: compiled batch on 2 cores (about 6000 wingbeats/s), so that an interrupt loses at most
-#: that much (200-wingbeat flights: 30 a part).
-PART_WINGBEATS = 6000
+#: lane batch on 2 cores (about 48 000 wingbeats/s), so that an interrupt loses at most that
+#: much (200-wingbeat flights: 240 a part, 15 blocks of the lane kernel's 16 flights).
+PART_WINGBEATS = 48000
 #: The same for a run with sensors, whose flights fly one at a time through the Python loop
 #: (some 70 wingbeats/s): one flight a part above 50 wingbeats; at most
 #: :data:`SENSED_PART_FLIGHTS` flights, so that local workers share the flights evenly.
