@@ -8,8 +8,8 @@ result depends only on ``(seed, i)`` and the spec, never on chunking, thread cou
 machine ran it.  The run's folder, its stored parts and their manifests are
 :mod:`mfi.experiments.montecarlo_store`, the table, figure and summary at the end
 :mod:`mfi.experiments.montecarlo_output`.  This module runs the parts: here in order, on local
-processes (flights with sensors, which fly one at a time through the Python loop) or on a Dask
-cluster, and re-exports the names of all four.
+processes (flights with sensors: a compiled batch where the suite has compiled forms, else one
+at a time through the Python loop) or on a Dask cluster, and re-exports the names of all four.
 
 Each chunk (``--chunk`` flights, Dask's unit of work) is flown in contiguous parts of about
 :data:`PART_WINGBEATS` wingbeats of work (fixed by the spec: :func:`part_layout`), each stored as
@@ -68,8 +68,9 @@ _manifest, _sensing_summary = run_manifest, sensing_summary
 #: lane batch on 2 cores (about 48 000 wingbeats/s), so that an interrupt loses at most that
 #: much (200-wingbeat flights: 240 a part, 15 blocks of the lane kernel's 16 flights).
 PART_WINGBEATS = 48000
-#: The same for a run with sensors, whose flights fly one at a time through the Python loop
-#: (some 70 wingbeats/s): one flight a part above 50 wingbeats; at most
+#: The same for a run with sensors, sized for flights that fly one at a time through the Python
+#: loop (some 70 wingbeats/s; a compiled sensed batch flies some 2000): one flight a part above
+#: 50 wingbeats; at most
 #: :data:`SENSED_PART_FLIGHTS` flights, so that local workers share the flights evenly.
 SENSED_PART_WINGBEATS = 100
 SENSED_PART_FLIGHTS = 4

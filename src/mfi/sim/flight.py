@@ -1,9 +1,12 @@
 """The flight loop's public face: :func:`simulate` (one flight) and :func:`simulate_batch`.
 
 Both run the compiled loop of :mod:`mfi.sim.kernel` when the controller has a compiled law (every
-built-in controller, and open-loop schedules); a controller without one, a measurement path
-(sensors and an estimator) or a position-dependent wind run the same wingbeat kernel from a
-Python loop instead, one wingbeat at a time, with the same padding and status conventions.
+built-in controller, and open-loop schedules); a batch takes the lane-vectorised kernel of
+:mod:`mfi.sim.lanes` where it applies (``lanes=False``: the scalar one).  A controller without a
+compiled law, a measurement path (sensors and an estimator) or a position-dependent wind run the
+same wingbeat kernel from a Python loop instead, one wingbeat at a time, with the same padding
+and status conventions; a measurement path whose sensors and estimator have compiled forms flies
+the compiled sensed loop registered in :mod:`mfi.sim.sensed`.
 
 The compiled loop flies in parts (:data:`PART_WINGBEATS`, :data:`PART_FLIGHT_WINGBEATS`) and
 returns to Python between them, where a pending Ctrl-C is raised as ``KeyboardInterrupt``; the
