@@ -57,8 +57,9 @@ from mfi.kinematics.stroke import STROKE
 from mfi.slots import I_KIN
 
 __all__ = ["FAMILIES", "Family", "FourierKinematics", "family", "family_id",
-           "family_code", "family_of_params", "has_deviation", "rotation_amplitudes", "wing_angles",
-           "wing_kinematics", "wing_kinematics_deviation", "angles"]
+           "family_code", "family_of_params", "has_deviation", "one_family",
+           "rotation_amplitudes", "wing_angles", "wing_kinematics", "wing_kinematics_deviation",
+           "angles"]
 
 # the registry, in code order: a new family is one more line at the end
 register(PAPER)
@@ -139,6 +140,13 @@ def family_code(P):
     """The family code of the packed model ``P`` (its position in :data:`FAMILIES`), for a
     dispatch on it outside this package (the aerodynamics' general path)."""
     return int(P[I_KIN])
+
+
+def one_family(P) -> bool:
+    """Whether every packed model of ``P`` (B, N_PACKED) flies the same family (a batch
+    kernel that dispatches once per call needs it)."""
+    codes = P[:, I_KIN]
+    return bool(np.all(codes == codes[0]))
 
 
 @njit(cache=True, inline="always")

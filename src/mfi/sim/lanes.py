@@ -55,7 +55,7 @@ from mfi.aero.approx import (
 )
 from mfi.control.laws import law_update
 from mfi.jit import njit, prange
-from mfi.kinematics import has_deviation, wing_kinematics
+from mfi.kinematics import has_deviation, one_family, wing_kinematics
 from mfi.sim.kernel import wind_at
 from mfi.sim.status import FlightStatus, envelope_code, params_valid
 from mfi.slots import (
@@ -68,7 +68,6 @@ from mfi.slots import (
     I_IXX,
     I_IYY,
     I_IZZ,
-    I_KIN,
     I_MASS,
     I_RHO,
     I_ROT,
@@ -146,7 +145,7 @@ def lanes_eligible(P: np.ndarray) -> bool:
     if not (np.all(P[:, I_HINGE] == 0.0) and np.all(P[:, I_INDUCED] == 0.0)
             and np.all(P[:, I_BODY_DRAG] == 0.0)):
         return False
-    if not np.all(P[:, I_KIN] == P[0, I_KIN]):
+    if not one_family(P):
         return False
     return not has_deviation(np.ascontiguousarray(P[0]))
 
