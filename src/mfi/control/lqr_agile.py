@@ -78,7 +78,7 @@ import numpy as np
 from mfi.control.errors import ERROR_SIZE, state_error
 from mfi.control.lqr import LAYOUT as LQR_LAYOUT
 from mfi.control.lqr import N_INT, lqr_law
-from mfi.control.protocol import CompiledLaw, Law, Layout, compiled_methods
+from mfi.control.protocol import CompiledLaw, Law, Layout, LQRBox, compiled_methods
 from mfi.errors import MfiInputError
 from mfi.jit import njit
 from mfi.slots import N_STATE
@@ -134,7 +134,7 @@ class AgileSwitch:
 
 
 @dataclass(frozen=True, eq=False)
-class LQRAgileController:
+class LQRAgileController(LQRBox):
     """The switching law of the module docstring (a :class:`mfi.control.protocol.Controller`).
 
     Attributes
@@ -155,18 +155,6 @@ class LQRAgileController:
                 or not np.array_equal(self.lqr.trim_params, self.attitude.trim_params)):
             raise MfiInputError("lqr-agile needs its two LQR gains designed for the same "
                                 "family and hover orbit")
-
-    @property
-    def kinematics(self) -> str:
-        return self.lqr.kinematics
-
-    @property
-    def lo(self) -> np.ndarray:
-        return self.lqr.lo
-
-    @property
-    def hi(self) -> np.ndarray:
-        return self.lqr.hi
 
     @property
     def tilt_start_deg(self) -> float:

@@ -54,6 +54,7 @@ import scipy.sparse as sp
 from mfi.control.errors import ERROR_SIZE, state_error
 from mfi.control.linearization import Linearization
 from mfi.control.lqr import N_INT, LQRController, LQRWeights, clip_box, design_lqr, lqr_problem
+from mfi.control.protocol import LQRBox
 from mfi.errors import MfiInputError
 
 __all__ = ["MPCSettings", "MPCStats", "MPCController", "design_mpc", "import_osqp", "STATS_KEPT"]
@@ -196,7 +197,7 @@ class _Workspace:
 
 
 @dataclass(frozen=True, eq=False)
-class MPCController:
+class MPCController(LQRBox):
     """The MPC of the module docstring (a :class:`mfi.control.protocol.Controller`).
 
     Attributes
@@ -224,18 +225,6 @@ class MPCController:
     name: str = "mpc"
     stats: MPCStats = field(default_factory=MPCStats, compare=False, repr=False)
     _work: _Workspace = field(default_factory=_Workspace, compare=False, repr=False)
-
-    @property
-    def kinematics(self) -> str:
-        return self.lqr.kinematics
-
-    @property
-    def lo(self) -> np.ndarray:
-        return self.lqr.lo
-
-    @property
-    def hi(self) -> np.ndarray:
-        return self.lqr.hi
 
     @property
     def horizon(self) -> int:

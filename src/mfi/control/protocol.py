@@ -43,7 +43,25 @@ from mfi.errors import MfiInputError
 from mfi.registry import Registry
 
 __all__ = ["Controller", "CompiledLaw", "Law", "Layout", "COMPILED_LAWS", "check_kinematics",
-           "compiled_law", "compiled_methods"]
+           "compiled_law", "compiled_methods", "LQRBox"]
+
+
+class LQRBox:
+    """The family and the parameter box of a controller built around an LQR (its ``lqr``
+    attribute): the ``kinematics``, ``lo`` and ``hi`` members of :class:`Controller`, read
+    from it, for the laws that switch to, wrap or track with one."""
+
+    @property
+    def kinematics(self) -> str:
+        return self.lqr.kinematics
+
+    @property
+    def lo(self) -> np.ndarray:
+        return self.lqr.lo
+
+    @property
+    def hi(self) -> np.ndarray:
+        return self.lqr.hi
 
 
 @runtime_checkable

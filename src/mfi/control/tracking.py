@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from mfi.control.lqr import LAYOUT, N_INT, LQRController, lqr_law
+from mfi.control.protocol import LQRBox
 from mfi.control.trajectory import Trajectory
 from mfi.errors import MfiInputError
 from mfi.rotations import quat_log, quat_mul
@@ -107,7 +108,7 @@ def reference_state(trajectory: Trajectory, table: TrimTable, t_s: float) -> np.
 
 
 @dataclass(frozen=True, eq=False)
-class TrackingController:
+class TrackingController(LQRBox):
     """Feed-forward from the trim table (and the rate that turns its attitude) plus the LQR
     gain on the error to the reference.
 
@@ -130,18 +131,6 @@ class TrackingController:
     #: add the body rate that turns the reference attitude (:meth:`TrimTable.turn_rate_b`) to
     #: the trim's rates
     rate_feedforward: bool = True
-
-    @property
-    def kinematics(self) -> str:
-        return self.lqr.kinematics
-
-    @property
-    def lo(self) -> np.ndarray:
-        return self.lqr.lo
-
-    @property
-    def hi(self) -> np.ndarray:
-        return self.lqr.hi
 
     @property
     def hover_lqr(self) -> LQRController:
