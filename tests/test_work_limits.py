@@ -145,3 +145,19 @@ def test_counts_are_positive_integers(bad):
 def test_animate_limits_come_before_the_run_is_read(capsys, tmp_path, args, words):
     # the run does not exist: the limits are checked first
     assert words in _refused(capsys, tmp_path, "animate", str(tmp_path / "no-run"), *args)
+
+
+def test_compiled_sensed_flights_are_estimated_at_their_own_rate():
+    python = limits.check_flights(200, 1000, python=True, cores=2)
+    compiled = limits.check_flights(200, 1000, python=True, cores=2, compiled_sensing=True)
+    assert python == pytest.approx(200 * 1000 / limits.PYTHON_WPS)
+    assert compiled == pytest.approx(200 * 1000 / (2 * limits.COMPILED_SENSED_WPS))
+
+
+def test_the_mocap_suite_with_its_ekf_is_estimated_as_compiled():
+    from mfi.cli.common import _compiled_sensing
+    from mfi.sensing.suites import get_suite
+
+    for name in ("mocap", "onboard"):
+        assert _compiled_sensing(get_suite(name), "ekf")
+        assert not _compiled_sensing(get_suite(name), "complementary")

@@ -28,8 +28,8 @@ from mfi.slots import N_STATE
 STATE_SIZE = N_STATE
 
 __all__ = ["MEMORY_FRACTION", "MAX_RUN_S", "MAX_RESUMABLE_RUN_S", "WARN_RUN_S", "COMPILED_WPS",
-           "PYTHON_WPS", "MAX_SENSOR_RATE_HZ", "physical_memory_bytes", "flight_bytes",
-           "check_count", "check_flights", "check_seconds", "check_sensor_rate"]
+           "PYTHON_WPS", "COMPILED_SENSED_WPS", "MAX_SENSOR_RATE_HZ", "physical_memory_bytes",
+           "flight_bytes", "check_count", "check_flights", "check_seconds", "check_sensor_rate"]
 
 #: Largest share of the physical memory one run may plan to hold (the rest is the system's,
 #: the interpreter's and other programs').
@@ -50,6 +50,11 @@ COMPILED_WPS = 3200.0
 #: machine; the onboard EKF is slower); 200 is taken so that the estimate does not overstate
 #: the time.
 PYTHON_WPS = 200.0
+#: Wingbeats per second of one core in the compiled sensed loop (sensors and EKF compiled,
+#: ``docs/sensing.md``): ``mfi montecarlo --sensors mocap --n 1000`` flew 1 900 on two quiet
+#: cores (950 each) and ``onboard`` 690-980 on two loaded ones; 500 is taken so that the
+#: estimate does not understate the time much.
+COMPILED_SENSED_WPS = 500.0
 #: Fastest sensor clock accepted [Hz]: 100 times the fastest built-in sensor (the 1 kHz gyro),
 #: several samples per RK4 step at the default numerics; every sample is a Python call.
 MAX_SENSOR_RATE_HZ = 1e5
@@ -114,7 +119,8 @@ def check_count(option: str, value, lo: int = 1) -> int:
 def check_flights(wingbeats: int, flights: int = 1, *, held: int | None = None,
                   repeats: float = 1.0, python: bool = False, sample_rates_hz=(),
                   wind_steps: int = 0, options: str | None = None,
-                  cores: int | None = None, resumable: bool = False) -> float:
+                  cores: int | None = None, resumable: bool = False,
+                  compiled_sensing: bool = False) -> float:
     """Refuse a run of ``flights`` x ``wingbeats`` that does not fit the machine.
 
     Parameters
@@ -141,6 +147,9 @@ def check_flights(wingbeats: int, flights: int = 1, *, held: int | None = None,
     resumable : bool
         The run keeps its finished work when stopped and can be continued (``--resume``):
         refused only above :data:`MAX_RESUMABLE_RUN_S` instead of :data:`MAX_RUN_S`.
+    compiled_sensing : bool
+        The sensed flights (``python``) fly the compiled sensed loop:
+        :data:`COMPILED_SENSED_WPS` on each core.
 
     Returns
     -------
@@ -158,8 +167,9 @@ def check_flights(wingbeats: int, flights: int = 1, *, held: int | None = None,
             f"{options} would hold about {_gib(need)} of flight records in memory, more than "
             f"{MEMORY_FRACTION:.0%} of this machine's {_gib(have)}; at most {fit} wingbeats "
             f"per flight fit{'' if held == 1 else f' with {held} flights at once'}")
-    speed = PYTHON_WPS if python else COMPILED_WPS * max(1, min(
-        cores or os.cpu_count() or 1, held))
+    used = max(1, min(cores or os.cpu_count() or 1, held))
+    speed = ((COMPILED_SENSED_WPS * used if compiled_sensing else PYTHON_WPS) if python
+             else COMPILED_WPS * used)
     seconds = float(wingbeats) * flights * repeats / speed
     limit = MAX_RESUMABLE_RUN_S if resumable else MAX_RUN_S
     if seconds > limit:

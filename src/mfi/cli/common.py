@@ -404,13 +404,23 @@ def _check_flight_work(wingbeats: int, suite, estimator: str | None, model, dist
     duration [s].  ``options`` names the inputs in the message (default ``--wingbeats N``)."""
 
     check_count("--wingbeats", wingbeats)
-    python = not (suite.ideal and (estimator or suite.default_estimator()) == "full-state")
+    name = estimator or suite.default_estimator()
+    python = not (suite.ideal and name == "full-state")
     rates = [float(getattr(s, "rate_hz", 0.0)) for s in suite.sensors] if python else []
     # a gust or turbulence is sampled for the whole flight; a steady wind is one row
     timed = dist is not None and (dist.gust is not None or dist.turbulence is not None)
     return check_flights(wingbeats, flights, held=held, python=python, sample_rates_hz=rates,
                          wind_steps=model.numerics.steps_per_wingbeat if timed else 0,
-                         options=options, resumable=resumable)
+                         options=options, resumable=resumable,
+                         compiled_sensing=python and _compiled_sensing(suite, name))
+
+
+def _compiled_sensing(suite, estimator: str) -> bool:
+    """Whether the flights of ``suite`` under ``estimator`` fly the compiled sensed loop (the
+    EKF, every sensor with a compiled form; ``docs/sensing.md``), for the time estimate."""
+    from mfi.sensing.compiled import pack_sensor  # lazy: start-up time (numba)
+
+    return estimator == "ekf" and all(pack_sensor(s) is not None for s in suite.sensors)
 
 
 def _check_batch_work(n: int, chunk: int, wingbeats: int, suite, estimator: str | None, model,
