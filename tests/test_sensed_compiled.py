@@ -107,7 +107,7 @@ def test_mocap_flight_compiled_equals_python(mocap, k):
     p = _fly(mocap, _starts(k), 40, (k, 5, 2), python=True)
     assert c.status is FlightStatus.OK
     worst = _compare(c, p)
-    assert max(worst.values()) < 1e-9, worst
+    assert max(worst.values()) < 1e-12, worst
 
 
 def test_onboard_flight_compiled_equals_python(onboard):
@@ -142,7 +142,7 @@ def test_wind_and_impulses_fly_alike(mocap):
         p = simulate(model, _starts(7), **kw)
     worst = _compare(c, p)
     worst["states_fine"] = _rel(c.states_fine, p.states_fine)
-    assert max(worst.values()) < 1e-9, worst
+    assert max(worst.values()) < 1e-12, worst
 
 
 def test_a_diverging_flight_ends_the_same(mocap):
@@ -152,7 +152,7 @@ def test_a_diverging_flight_ends_the_same(mocap):
     p = _fly(mocap, x0, 40, 9, python=True)
     assert c.status is p.status and c.status is not FlightStatus.OK
     assert c.status_detail == p.status_detail and 0 < c.wingbeats < 40
-    assert max(_compare(c, p).values()) < 1e-9
+    assert max(_compare(c, p).values()) < 1e-12
 
 
 def test_batch_equals_single_flights(mocap):
@@ -192,7 +192,7 @@ def test_a_suite_file_accelerometer_is_sampled_and_left_out_alike(tmp_path):
     c, p = _fly(setup, _starts(6), 20, 4), _fly(setup, _starts(6), 20, 4, python=True)
     assert np.abs(p.measurements["accel"].y).max() == 20.0  # the clip is exercised
     worst = _compare(c, p)
-    assert max(worst.values()) < 1e-9, worst
+    assert max(worst.values()) < 1e-12, worst
 
 
 def test_a_sensor_without_a_compiled_form_keeps_the_python_path(tmp_path):

@@ -56,8 +56,8 @@ def test_derivatives_match_finite_differences(traj):
     for t in ts:
         r = traj.sample(t)
         lo, hi = traj.sample(t - h), traj.sample(t + h)
-        np.testing.assert_allclose(r.v_w, (hi.p_w - lo.p_w) / (2 * h), atol=1e-6)
-        np.testing.assert_allclose(r.a_w, (hi.v_w - lo.v_w) / (2 * h), atol=2e-4)
+        np.testing.assert_allclose(r.v_w, (hi.p_w - lo.p_w) / (2 * h), atol=1e-8)
+        np.testing.assert_allclose(r.a_w, (hi.v_w - lo.v_w) / (2 * h), atol=1e-8)
         assert r.yaw_rad == 0.0
     start = traj.sample(0.0)  # every reference starts at the origin at rest
     assert np.allclose(start.p_w, 0) and np.allclose(start.v_w, 0) and np.allclose(start.a_w, 0)
@@ -247,6 +247,6 @@ def test_the_mpc_tracks_as_the_lqr_where_no_bound_is_touched(model):
     a, b = run_track(lqr, m, f0), run_track(mpc, m2, f0)
     assert b.record.status.ok and b.metrics["saturated_fraction"] == 0.0
     assert b.metrics["max_mm"] < 0.5
-    assert np.abs(b.record.states[:, POS] - a.record.states[:, POS]).max() < 5e-5
+    assert np.abs(b.record.states[:, POS] - a.record.states[:, POS]).max() < 2e-5
     again = run_track(mpc, m2, f0)
     np.testing.assert_array_equal(again.record.states, b.record.states)

@@ -184,8 +184,8 @@ def track(trajectory: Annotated[str, typer.Option(
                                ("--inertia-error-pct", inertia_error_pct, 50.0)):
         if not (math.isfinite(value) and 0.0 <= value <= top):
             raise MfiInputError(f"{option} must be in [0, {top:g}], got {value!r}")
-    if wingbeats is not None and wingbeats < 1:
-        raise MfiInputError(f"--wingbeats must be at least 1, got {wingbeats}")
+    if wingbeats is not None:
+        check_count("--wingbeats", wingbeats)
     if envelope_only:
         _envelope(preset, kinematics, out, as_json)
         return

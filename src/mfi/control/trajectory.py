@@ -57,7 +57,8 @@ class Trajectory(Protocol):
     lap_s: float
 
     def sample(self, t_s: float) -> Reference:
-        """The reference at time ``t_s`` [s] (held at its end value past ``duration_s``)."""
+        """The reference at time ``t_s`` [s]; past ``duration_s`` the motion at the end goes on
+        (a line at its speed, a closed path round again, a waypoint path held at rest)."""
         ...
 
 
@@ -257,6 +258,12 @@ class Climb(Line):
     speed_mps: float = 0.25
     length_m: float = 0.3
     name: str = "climb"
+
+    def __post_init__(self):
+        if self.heading_deg != 0.0:  # the field comes with Line; a vertical line has none
+            raise MfiInputError(f"a climb is vertical and takes no heading, got "
+                                f"{self.heading_deg!r} deg")
+        super().__post_init__()
 
     def _direction(self) -> np.ndarray:
         return np.array([0.0, 0.0, 1.0])

@@ -587,11 +587,9 @@ def wingbeat_table(proc, wr, orbit, Pk, span, n, xs, u, table, rec_x, rec_w, scr
             xbar[c] /= s
         rotmat(xbar[QUAT0:QUAT0 + 4], R)
         X = rec_x[i]
+        dp = (X[POS0] - xbar[POS0], X[POS0 + 1] - xbar[POS0 + 1], X[POS0 + 2] - xbar[POS0 + 2])
+        dv = (X[VEL0] - xbar[VEL0], X[VEL0 + 1] - xbar[VEL0 + 1], X[VEL0 + 2] - xbar[VEL0 + 2])
         for c in range(3):
-            dp = (X[POS0] - xbar[POS0], X[POS0 + 1] - xbar[POS0 + 1],
-                  X[POS0 + 2] - xbar[POS0 + 2])
-            dv = (X[VEL0] - xbar[VEL0], X[VEL0 + 1] - xbar[VEL0 + 1],
-                  X[VEL0 + 2] - xbar[VEL0 + 2])
             table[i, c] = mtv(R, c, dp[0], dp[1], dp[2])
             table[i, 3 + c] = mtv(R, c, dv[0], dv[1], dv[2])
             table[i, 9 + c] = X[OMEGA0 + c] - xbar[OMEGA0 + c]

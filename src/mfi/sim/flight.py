@@ -30,7 +30,6 @@ from mfi.disturbances.impacts import IMPULSE_COLUMNS, Impulse, pack_impulses
 from mfi.disturbances.wind import STILL_AIR, Wind, WindTable, sample_wind
 from mfi.errors import MfiInputError
 from mfi.model import I_MASS, N_PACKED, Model
-from mfi.sim import sensed
 from mfi.sim.kernel import (
     batch_part,
     batch_start,
@@ -42,6 +41,7 @@ from mfi.sim.kernel import (
 )
 from mfi.sim.lanes import lane_work, lanes_eligible, lanes_part
 from mfi.sim.record import BatchRecord, FlightRecord, Samples
+from mfi.sim.sensed import fly as fly_sensed
 from mfi.sim.status import FlightStatus, envelope_code, params_valid
 from mfi.slots import I_HINGE, N_STATE, POS
 
@@ -249,7 +249,7 @@ def simulate(model: Model, x0: np.ndarray, schedule: np.ndarray | None = None, *
         return _record(model, X, U, W, T, Xf, Wf, done, code, record_within, H)
     if (sensors and law is not None and use_compiled and not _position_dependent(wind)
             and not is_extended(P)):  # the compiled sensed flight, where it has one
-        rec = sensed.fly(model, P, x0, controller, N, _wind_table(wind, controller, model, N),
+        rec = fly_sensed(model, P, x0, controller, N, _wind_table(wind, controller, model, N),
                          imp, sensors, estimator, seed, record_within)
         if rec is not None:
             return rec

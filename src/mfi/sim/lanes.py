@@ -255,7 +255,7 @@ def _elements(L, span, SC, AC):
     rows, :func:`_stage`).
 
     The loop over the ``L`` (:data:`LANES`) lanes is innermost and branch-free (selects), so
-    that it vectorises (``L`` is an argument: a loop of the constant, small length 8 stays
+    that it vectorises (``L`` is an argument: a loop of a small constant length stays
     scalar).
     """
     o = 0
